@@ -1,0 +1,1 @@
+//! Foreground segmentation without trained weights (GrabCut-style).
