@@ -1,14 +1,20 @@
 //! Atomic output: every file smalpets writes goes to a temporary sibling first and is
 //! renamed into place, so a crash or a full disk never leaves a half-written avatar,
 //! image or dataset behind (a rename within one folder is atomic on POSIX).
+//!
+//! A process killed outright (SIGKILL, power loss) cannot remove its temporaries, so
+//! their names carry the writer's host and process id (`.smalpets-<pid>-<host>-…`) and
+//! the next output into the same folder removes those whose process no longer runs
+//! ([`sweep_stale`]).
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// Why an output could not be written.
+/// Why an output could not be written. The I/O error is the source, not part of the
+/// message: smalpets prints error chains (`{:#}`), which would otherwise say it twice.
 #[derive(Debug, thiserror::Error)]
 pub enum WriteError {
-    #[error("cannot write {path}: {source}")]
+    #[error("cannot write {path}")]
     Io {
         path: PathBuf,
         #[source]
@@ -31,6 +37,58 @@ fn parent_dir(path: &Path) -> &Path {
     }
 }
 
+/// The prefix of this process's temporary names: `.smalpets-<pid>-<host>-`.
+fn temp_prefix() -> String {
+    format!(".smalpets-{}-{}-", std::process::id(), host())
+}
+
+/// This machine's name as it may appear in a file name (letters, digits, dots), so
+/// folders shared between machines are only swept by their own; empty where unknown.
+fn host() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .unwrap_or_default()
+        .chars()
+        .filter(|c| c.is_ascii_alphanumeric() || *c == '.')
+        .collect()
+}
+
+/// The process id in a temporary name of ours made on this host, if `name` is one.
+fn owner_pid(name: &str, host: &str) -> Option<u32> {
+    let (pid, rest) = name.strip_prefix(".smalpets-")?.split_once('-')?;
+    let tail = rest.strip_prefix(host)?.strip_prefix('-')?;
+    (!tail.is_empty()).then_some(())?;
+    pid.parse().ok()
+}
+
+/// Removes the staging folders and temporary files in `dir` that smalpets processes on
+/// this host left when they were killed: names of our pattern whose process id no longer
+/// runs. Best effort and conservative: nothing is removed where process ids cannot be
+/// checked (no `/proc`), and errors are ignored (the leftovers stay, harmlessly hidden).
+pub fn sweep_stale(dir: impl AsRef<Path>) {
+    let proc = Path::new("/proc");
+    if !proc.join("self").exists() {
+        return;
+    }
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let host = host();
+    for e in entries.flatten() {
+        let Some(pid) = e.file_name().to_str().and_then(|n| owner_pid(n, &host)) else {
+            continue;
+        };
+        if pid == std::process::id() || proc.join(pid.to_string()).exists() {
+            continue;
+        }
+        // The entry's own type: a symbolic link is removed, never followed.
+        let _ = match e.file_type() {
+            Ok(t) if t.is_dir() => std::fs::remove_dir_all(e.path()),
+            Ok(_) => std::fs::remove_file(e.path()),
+            Err(_) => Ok(()),
+        };
+    }
+}
+
 /// Writes `bytes` to `path` atomically (temp file in the same folder, fsync, rename).
 pub fn write_atomic(path: impl AsRef<Path>, bytes: &[u8]) -> Result<(), WriteError> {
     write_atomic_with(path, |w| w.write_all(bytes))
@@ -44,8 +102,9 @@ pub fn write_atomic_with(
 ) -> Result<(), WriteError> {
     let path = path.as_ref();
     let dir = parent_dir(path);
+    sweep_stale(dir);
     let tmp = tempfile::Builder::new()
-        .prefix(".smalpets-")
+        .prefix(&temp_prefix())
         .suffix(".tmp")
         .tempfile_in(dir)
         .map_err(io_err(path))?;
@@ -68,7 +127,8 @@ pub fn check_writable(path: impl AsRef<Path>) -> Result<(), WriteError> {
     let path = path.as_ref();
     let dir = parent_dir(path);
     tempfile::Builder::new()
-        .prefix(".smalpets-probe-")
+        .prefix(&temp_prefix())
+        .suffix(".probe")
         .tempfile_in(dir)
         .map(drop)
         .map_err(io_err(path))
@@ -101,8 +161,9 @@ impl StagedDir {
             }
         }
         let parent = parent_dir(&dest);
+        sweep_stale(parent);
         let tmp = tempfile::Builder::new()
-            .prefix(".smalpets-")
+            .prefix(&temp_prefix())
             .tempdir_in(parent)
             .map_err(io_err(&dest))?;
         Ok(Self {
@@ -182,6 +243,48 @@ mod tests {
         s.commit().unwrap();
         assert!(dest.join("x").exists());
         assert!(StagedDir::new(&dest).is_err());
+    }
+
+    #[test]
+    fn stale_temporaries_of_dead_processes_are_swept() {
+        let dir = tempfile::tempdir().unwrap();
+        let host = host();
+        // A process id that cannot run: above the kernel's pid_max limit (2^22).
+        let dead = 4_194_305;
+        let stale_dir = dir.path().join(format!(".smalpets-{dead}-{host}-AbC123"));
+        std::fs::create_dir(&stale_dir).unwrap();
+        std::fs::write(stale_dir.join("avatar.safetensors"), b"half").unwrap();
+        let stale_file = dir
+            .path()
+            .join(format!(".smalpets-{dead}-{host}-XyZ789.tmp"));
+        std::fs::write(&stale_file, b"half").unwrap();
+        let kept = [
+            // A live process (this one, and the init process).
+            format!(".smalpets-{}-{host}-live01", std::process::id()),
+            format!(".smalpets-1-{host}-init01"),
+            // Another machine's, and names that are not ours.
+            format!(".smalpets-{dead}-elsewhere-AbC123"),
+            ".smalpets-notapid-x".to_string(),
+            "smalpets-4194305-x".to_string(),
+        ];
+        for k in &kept {
+            std::fs::create_dir(dir.path().join(k)).unwrap();
+        }
+        write_atomic(dir.path().join("a.txt"), b"new").unwrap();
+        if Path::new("/proc/self").exists() {
+            assert!(!stale_dir.exists() && !stale_file.exists());
+        }
+        for k in &kept {
+            assert!(dir.path().join(k).exists(), "{k} was removed");
+        }
+    }
+
+    #[test]
+    fn temporary_names_name_their_owner() {
+        let host = host();
+        let name = format!("{}AbC123", temp_prefix());
+        assert_eq!(owner_pid(&name, &host), Some(std::process::id()));
+        assert_eq!(owner_pid(&temp_prefix(), &host), None);
     }
 
     #[test]

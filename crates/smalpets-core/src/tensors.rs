@@ -74,7 +74,7 @@ impl TensorWriter {
         self
     }
 
-    /// The serialised file.
+    /// The serialised file: the same tensors and metadata always give the same bytes.
     pub fn to_bytes(&self) -> Vec<u8> {
         let views: Vec<(String, TensorView<'_>)> = self
             .tensors
@@ -86,14 +86,39 @@ impl TensorWriter {
                 )
             })
             .collect();
-        safetensors::serialize(views, Some(self.metadata.clone()))
-            .expect("in-memory serialisation of checked tensors cannot fail")
+        let bytes = safetensors::serialize(views, Some(self.metadata.clone()))
+            .expect("in-memory serialisation of checked tensors cannot fail");
+        sorted_header(bytes)
     }
 
     /// Writes the file atomically.
     pub fn write(&self, path: &Path) -> Result<(), crate::atomic::WriteError> {
         crate::atomic::write_atomic(path, &self.to_bytes())
     }
+}
+
+/// `safetensors` writes the metadata in hash-map order, which changes from run to run
+/// (so two identical fits gave different avatar files); this rewrites the JSON header
+/// with every key sorted. The same keys and values re-serialised compactly take the
+/// same number of bytes, so the data offsets and the header length stay as they are.
+fn sorted_header(mut bytes: Vec<u8>) -> Vec<u8> {
+    use std::collections::BTreeMap;
+    let n = u64::from_le_bytes(bytes[..8].try_into().expect("8-byte header length")) as usize;
+    let mut header: BTreeMap<String, serde_json::Value> =
+        serde_json::from_slice(&bytes[8..8 + n]).expect("safetensors writes a JSON header");
+    if let Some(m) = header.get_mut("__metadata__") {
+        let sorted: BTreeMap<String, serde_json::Value> =
+            serde_json::from_value(m.take()).expect("the metadata is an object");
+        *m = serde_json::to_value(sorted).expect("strings serialise");
+    }
+    let mut text = serde_json::to_vec(&header).expect("JSON values serialise");
+    assert!(
+        text.len() <= n,
+        "the sorted header is no longer than the original"
+    );
+    text.resize(n, b' ');
+    bytes[8..8 + n].copy_from_slice(&text);
+    bytes
 }
 
 fn f32_le_bytes(data: &[f32]) -> Vec<u8> {
@@ -235,6 +260,35 @@ impl<'a> TensorReader<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn same_content_same_bytes() {
+        let write = || {
+            let mut w = TensorWriter::new();
+            w.f32("a", &[2], &[1.0, 2.0]).u32("b", &[1], &[3]);
+            for k in [
+                "format",
+                "version",
+                "name",
+                "hash",
+                "provenance",
+                "sh",
+                "x",
+                "y",
+            ] {
+                w.meta(k, format!("value of {k}"));
+            }
+            w.to_bytes()
+        };
+        let first = write();
+        // Each writer's hash map has its own random order.
+        for _ in 0..20 {
+            assert!(write() == first, "the bytes depend on hash-map order");
+        }
+        let r = TensorReader::new(Path::new("x"), &first).unwrap();
+        assert_eq!(r.meta("hash").unwrap(), "value of hash");
+        assert_eq!(r.f32("a", &[Some(2)]).unwrap(), vec![1.0, 2.0]);
+    }
 
     #[test]
     fn round_trip_and_field_errors() {

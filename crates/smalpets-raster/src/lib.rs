@@ -7,7 +7,7 @@
 //!
 //! The stages, gsplat-style, forward and backward mirrored:
 //! - `project` — EWA projection, SH colour, support and culling (`sh`: the SH basis);
-//! - `tiles` — counting sort by 16×16 tile, per-tile depth sort;
+//! - `tiles` — one radix sort by depth, then a counting sort by 16×16 tile;
 //! - `rasterize` — vectorised front-to-back compositing per tile (`fast_exp`: its exp);
 //! - `bwd` — the same stages backwards;
 //! - [`bench_scene`] — the benchmark scene shared with the PyTorch reference;

@@ -6,6 +6,7 @@
 /// A row-major 3×3 matrix.
 pub type M3 = [[f32; 3]; 3];
 
+#[inline]
 pub fn mul(a: &M3, b: &M3) -> M3 {
     let mut c = [[0.0; 3]; 3];
     for i in 0..3 {
@@ -16,6 +17,7 @@ pub fn mul(a: &M3, b: &M3) -> M3 {
     c
 }
 
+#[inline]
 pub fn transpose(a: &M3) -> M3 {
     let mut t = [[0.0; 3]; 3];
     for i in 0..3 {
@@ -27,10 +29,12 @@ pub fn transpose(a: &M3) -> M3 {
 }
 
 /// `a · bᵀ`.
+#[inline]
 pub fn mul_t(a: &M3, b: &M3) -> M3 {
     mul(a, &transpose(b))
 }
 
+#[inline]
 pub fn mat_vec(a: &M3, v: [f32; 3]) -> [f32; 3] {
     [
         a[0][0] * v[0] + a[0][1] * v[1] + a[0][2] * v[2],
@@ -40,11 +44,13 @@ pub fn mat_vec(a: &M3, v: [f32; 3]) -> [f32; 3] {
 }
 
 /// `aᵀ · v`.
+#[inline]
 pub fn mat_t_vec(a: &M3, v: [f32; 3]) -> [f32; 3] {
     mat_vec(&transpose(a), v)
 }
 
 /// Rotation matrix of a unit quaternion (w, x, y, z).
+#[inline]
 pub fn quat_to_rot([w, x, y, z]: [f32; 4]) -> M3 {
     [
         [
@@ -66,6 +72,7 @@ pub fn quat_to_rot([w, x, y, z]: [f32; 4]) -> M3 {
 }
 
 /// Vector-Jacobian product of [`quat_to_rot`]: `∂L/∂q` from `∂L/∂R` (q unit, w x y z).
+#[inline]
 pub fn quat_to_rot_vjp([w, x, y, z]: [f32; 4], v: &M3) -> [f32; 4] {
     [
         2.0 * (-z * v[0][1] + y * v[0][2] + z * v[1][0] - x * v[1][2] - y * v[2][0] + x * v[2][1]),
@@ -85,6 +92,7 @@ pub fn quat_to_rot_vjp([w, x, y, z]: [f32; 4], v: &M3) -> [f32; 4] {
 }
 
 /// Gradient through `u = v / |v|`: `∂L/∂v` from `∂L/∂u`, given `u` and `|v|`.
+#[inline]
 pub fn normalize_vjp<const K: usize>(u: [f32; K], norm: f32, v_u: [f32; K]) -> [f32; K] {
     let dot: f32 = (0..K).map(|i| u[i] * v_u[i]).sum();
     std::array::from_fn(|i| (v_u[i] - u[i] * dot) / norm)

@@ -20,6 +20,7 @@ use crate::mat::{self, M3};
 use crate::options::RenderOptions;
 use crate::rasterize::TILE;
 use crate::sh;
+use multiversion::multiversion;
 use smalpets_core::camera::Camera;
 use smalpets_splat::Gaussians;
 
@@ -138,6 +139,7 @@ pub(crate) struct Geometry {
 
 /// The projection of Gaussian `i`, or `None` when it is behind the near plane or
 /// degenerate.
+#[inline(always)]
 pub(crate) fn geometry(
     g: &Gaussians,
     i: usize,
@@ -227,11 +229,13 @@ pub(crate) fn geometry(
 }
 
 /// The logistic function (opacity from its logit), with the fast exp.
+#[inline(always)]
 pub(crate) fn sigmoid(x: f32) -> f32 {
     1.0 / (1.0 + fast_exp::exp(-x))
 }
 
 /// Unit direction from the camera centre to Gaussian `i`, and the distance.
+#[inline(always)]
 pub(crate) fn view_dir(g: &Gaussians, i: usize, view: &View) -> ([f32; 3], f32) {
     let d: [f32; 3] = std::array::from_fn(|k| g.means[3 * i + k] - view.cam_pos[k]);
     let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().max(1e-12);
@@ -239,6 +243,7 @@ pub(crate) fn view_dir(g: &Gaussians, i: usize, view: &View) -> ([f32; 3], f32) 
 }
 
 /// The pre-clamp colour of Gaussian `i` at SH `degree`.
+#[inline(always)]
 pub(crate) fn raw_colour(g: &Gaussians, i: usize, view: &View, degree: usize) -> [f32; 3] {
     let stride = 3 * g.coeffs();
     let shs = &g.sh[i * stride..(i + 1) * stride];
@@ -252,7 +257,13 @@ pub(crate) fn raw_colour(g: &Gaussians, i: usize, view: &View, degree: usize) ->
 
 const LN_255: f32 = 5.541_264;
 
-/// Projects Gaussian `i` into its splat (invisible when culled).
+/// Projects Gaussian `i` into its splat (invisible when culled). Compiled for AVX-512,
+/// AVX2+FMA and baseline x86-64 (chosen at run time), so rounding and `ln` are single
+/// instructions or inlined code rather than libm calls.
+#[multiversion(targets(
+    "x86_64+avx512f+avx512bw+avx512cd+avx512dq+avx512vl+avx2+fma+bmi1+bmi2+lzcnt+popcnt",
+    "x86_64+avx2+fma+bmi1+bmi2+lzcnt+popcnt",
+))]
 pub(crate) fn project_one(
     g: &Gaussians,
     i: usize,

@@ -110,10 +110,13 @@ pub(crate) fn forward_tile<const SAVE: bool>(
             ..
         } = *s;
         for row in splat_rows(s, y0) {
+            let t = &mut out.t[row];
+            if t.iter().all(|&t| t < 0.0) {
+                continue;
+            }
             let dy = (y0 + row as u32) as f32 + 0.5 - my;
             let bq = nb * dy;
             let cq = nc * dy * dy + ln_o;
-            let t = &mut out.t[row];
             let last = &mut out.last[row];
             let [r, g, b] = &mut out.rgb;
             let (r, g, b, d) = (&mut r[row], &mut g[row], &mut b[row], &mut out.depth[row]);

@@ -1,8 +1,8 @@
 //! [`Rasterizer`]: the stages wired together, with every buffer kept between calls so a
 //! training loop allocates nothing after its first step.
 //!
-//! Forward: project (parallel over Gaussians) → bin (counting sort by tile, parallel
-//! per-tile depth sort) → composite (parallel over tiles) → untile into row-major images.
+//! Forward: project (parallel over Gaussians) → bin (radix sort by depth, then a
+//! counting sort by tile in parallel bands, see `tiles`) → composite (parallel over tiles) → untile into row-major images.
 //! Backward: per tile back to front (parallel over tiles, one gradient record per
 //! tile-Gaussian pair) → sum the records per Gaussian in list order (sequential, so the
 //! result does not depend on the thread count) → chain through the projection (parallel
@@ -14,7 +14,7 @@ use crate::error::RasterError;
 use crate::options::{GaussianGrads, ImageGrads, RenderOptions, RenderOutput};
 use crate::project::{Splat2d, View, project_one};
 use crate::rasterize::{TILE, TilePixels, forward_tile};
-use crate::tiles::{TileBins, key_index, split_runs};
+use crate::tiles::{TileBins, split_runs};
 use rayon::prelude::*;
 use smalpets_core::camera::Camera;
 use smalpets_splat::Gaussians;
@@ -234,7 +234,7 @@ impl Rasterizer {
         let n = g.len();
         self.grads.resize(n, g.coeffs());
         // Every record is written by `backward_tile`.
-        self.isect_grads.resize(self.bins.keys.len(), [0.0; 10]);
+        self.isect_grads.resize(self.bins.ranks.len(), [0.0; 10]);
         let tx = view.tiles_x as usize;
         let (bins, output) = (&self.bins, &self.output);
         let bg = saved.opts.background;
@@ -291,8 +291,8 @@ impl Rasterizer {
 
         self.sums.clear();
         self.sums.resize(n, [0.0; 10]);
-        for (key, ig) in bins.keys.iter().zip(&self.isect_grads) {
-            let s = &mut self.sums[key_index(*key)];
+        for (&rank, ig) in bins.ranks.iter().zip(&self.isect_grads) {
+            let s = &mut self.sums[bins.gaussian(rank)];
             for k in 0..10 {
                 s[k] += ig[k];
             }

@@ -1,11 +1,14 @@
 //! Binning: which Gaussians touch which 16×16 tile, front to back.
 //!
-//! A counting sort by tile (count, prefix-sum, scatter in Gaussian order; the count and
-//! scatter run in parallel over bands of tile rows) gives each tile a contiguous run of keys; each run is then sorted by `(depth, index)` in its own rayon
-//! task. A key is `depth_bits << 32 | index`: depths are positive (behind-near Gaussians
-//! are culled), so the IEEE bits order like the values and ties break by index, which
-//! makes the order (and everything downstream) deterministic. The splats are then copied
-//! into list order, so the tile kernels read them sequentially.
+//! The visible Gaussians are first put in depth order once (a stable LSD radix sort of
+//! the keys `depth_bits << 32 | index`; depths are positive, since behind-near Gaussians
+//! are culled, so the IEEE bits order like the values, and ties keep index order). A
+//! counting sort by tile over that order (count, prefix-sum, scatter; the count and
+//! scatter run in parallel over bands of tile rows) then gives each tile a contiguous,
+//! already depth-ordered run: no per-tile sort. The order, and everything downstream, is
+//! deterministic and independent of the thread count. The splats are copied into depth
+//! order once; the scatter reads that copy sequentially and writes each tile's splats
+//! into list order, so the tile kernels stream their list instead of chasing indices.
 
 use crate::project::Splat2d;
 use rayon::prelude::*;
@@ -13,28 +16,70 @@ use rayon::prelude::*;
 /// The per-tile, depth-sorted Gaussian lists of one render. Buffers are reused.
 #[derive(Debug, Default)]
 pub(crate) struct TileBins {
-    /// `offsets[t]..offsets[t + 1]` is tile t's run in `keys`.
+    /// `offsets[t]..offsets[t + 1]` is tile t's run in `ranks` and `splats`.
     pub offsets: Vec<u32>,
-    pub keys: Vec<u64>,
-    /// `splats[j]` is the splat of `keys[j]`, gathered so the tile kernels stream their
-    /// list instead of chasing indices.
+    /// The depth rank of each list entry's Gaussian (ascending within a tile).
+    pub ranks: Vec<u32>,
+    /// Each list entry's splat.
     pub splats: Vec<Splat2d>,
-    /// Each splat's tile range, compact for the counting scans.
+    /// The visible splats in depth order.
+    sorted: Vec<Splat2d>,
+    /// The visible Gaussians' sort keys in depth order (the low 32 bits are the index),
+    /// and the radix sort's scratch.
+    pub order: Vec<u64>,
+    scratch: Vec<u64>,
+    /// The tile ranges of `order`, compact for the counting scans.
     rects: Vec<[u16; 4]>,
 }
 
-/// The index of the Gaussian a key refers to.
-#[inline(always)]
-pub(crate) fn key_index(key: u64) -> usize {
-    key as u32 as usize
+/// Stable LSD radix sort of `keys` by their high 32 bits (8-bit digits; a pass where all
+/// keys share the digit is skipped).
+fn radix_sort_high_word(keys: &mut Vec<u64>, scratch: &mut Vec<u64>) {
+    scratch.resize(keys.len(), 0);
+    let mut counts = [[0u32; 256]; 4];
+    for &k in keys.iter() {
+        for (d, c) in counts.iter_mut().enumerate() {
+            c[(k >> (32 + 8 * d)) as usize & 255] += 1;
+        }
+    }
+    for (d, count) in counts.iter_mut().enumerate() {
+        if count.iter().any(|&c| c as usize == keys.len()) {
+            continue;
+        }
+        let mut sum = 0;
+        for c in count.iter_mut() {
+            (*c, sum) = (sum, sum + *c);
+        }
+        let shift = 32 + 8 * d;
+        for &k in keys.iter() {
+            let c = &mut count[(k >> shift) as usize & 255];
+            scratch[*c as usize] = k;
+            *c += 1;
+        }
+        std::mem::swap(keys, scratch);
+    }
 }
 
 impl TileBins {
     /// Bins the visible splats of a `tiles_x × tiles_y` grid.
     pub fn build(&mut self, splats: &[Splat2d], tiles_x: usize, tiles_y: usize) {
         let n_tiles = tiles_x * tiles_y;
+        self.order.clear();
+        self.order.extend(
+            splats
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| s.is_visible())
+                .map(|(i, s)| (u64::from(s.z.to_bits()) << 32) | i as u64),
+        );
+        radix_sort_high_word(&mut self.order, &mut self.scratch);
+        self.sorted.clear();
+        self.sorted
+            .par_extend(self.order.par_iter().map(|&k| splats[k as u32 as usize]));
         self.rects.clear();
-        self.rects.par_extend(splats.par_iter().map(|s| s.tiles));
+        self.rects
+            .par_extend(self.sorted.par_iter().map(|s| s.tiles));
+
         // Bands of whole tile rows, each counted and scattered by one task that scans all
         // rects: no two tasks touch the same tile, so both passes are parallel and safe.
         let n_bands = tiles_y.min(4 * rayon::current_num_threads()).max(1);
@@ -67,40 +112,32 @@ impl TileBins {
             self.offsets[t + 1] += self.offsets[t];
         }
         let total = self.offsets[n_tiles] as usize;
-        self.keys.resize(total, 0);
-        let band_keys: Vec<u32> = band_tiles
+        self.ranks.resize(total, 0);
+        self.splats.resize(total, Splat2d::default());
+        let band_entries: Vec<u32> = band_tiles
             .iter()
             .map(|&t| self.offsets[t as usize])
             .collect();
-        let offsets = &self.offsets;
-        split_runs(&mut self.keys, &band_keys)
+        let (offsets, sorted) = (&self.offsets, &self.sorted);
+        split_runs(&mut self.ranks, &band_entries)
             .into_par_iter()
+            .zip(split_runs(&mut self.splats, &band_entries))
             .zip(&bands)
-            .for_each(|(keys, &(r0, r1))| {
+            .for_each(|((ranks, gathered), &(r0, r1))| {
                 let base = offsets[r0 * tiles_x];
                 let mut cursor: Vec<u32> = offsets[r0 * tiles_x..r1 * tiles_x]
                     .iter()
                     .map(|o| o - base)
                     .collect();
-                for (i, (&[x0, x1, y0, y1], s)) in rects.iter().zip(splats).enumerate() {
-                    let key = (u64::from(s.z.to_bits()) << 32) | i as u64;
+                for (rank, (&[x0, x1, y0, y1], s)) in rects.iter().zip(sorted).enumerate() {
                     for ty in usize::from(y0).max(r0)..usize::from(y1).min(r1) {
                         let row = (ty - r0) * tiles_x;
                         for c in &mut cursor[row + usize::from(x0)..row + usize::from(x1)] {
-                            keys[*c as usize] = key;
+                            ranks[*c as usize] = rank as u32;
+                            gathered[*c as usize] = *s;
                             *c += 1;
                         }
                     }
-                }
-            });
-        self.splats.resize(total, Splat2d::default());
-        split_runs(&mut self.keys, &self.offsets)
-            .into_par_iter()
-            .zip(split_runs(&mut self.splats, &self.offsets))
-            .for_each(|(keys, gathered)| {
-                keys.sort_unstable();
-                for (g, &key) in gathered.iter_mut().zip(keys.iter()) {
-                    *g = splats[key_index(key)];
                 }
             });
     }
@@ -108,6 +145,11 @@ impl TileBins {
     /// Tile t's depth-sorted splats.
     pub fn tile(&self, t: usize) -> &[Splat2d] {
         &self.splats[self.offsets[t] as usize..self.offsets[t + 1] as usize]
+    }
+
+    /// The index of the Gaussian of depth rank `rank`.
+    pub fn gaussian(&self, rank: u32) -> usize {
+        self.order[rank as usize] as u32 as usize
     }
 }
 
@@ -120,4 +162,22 @@ pub(crate) fn split_runs<'a, T>(mut data: &'a mut [T], offsets: &[u32]) -> Vec<&
         data = rest;
     }
     runs
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn radix_sort_orders_by_high_word_and_keeps_ties_in_order() {
+        let mut rng = smalpets_core::rng::seeded(7);
+        use smalpets_core::rng::Rng;
+        let mut keys: Vec<u64> = (0..5000u64)
+            .map(|i| (u64::from(rng.random_range(0..300_000u32)) << 32) | i)
+            .collect();
+        let mut want = keys.clone();
+        want.sort_unstable();
+        radix_sort_high_word(&mut keys, &mut Vec::new());
+        assert_eq!(keys, want);
+    }
 }

@@ -10,8 +10,8 @@
 //! rotation), and its scales grow by the weighted mean of sqrt(L_new / L_ref).
 //!
 //! Deformation runs once per animation frame for every Gaussian: per-face quantities
-//! are computed once per frame, then Gaussians are processed in parallel chunks with
-//! no allocation.
+//! (frames as matrices and quaternions) are computed once per frame in parallel, then
+//! Gaussians are processed in parallel chunks with no allocation.
 
 use glam::{Mat3, Quat, Vec3};
 use kiddo::SquaredEuclidean;
@@ -39,7 +39,8 @@ impl FaceFrames {
         out
     }
 
-    /// Recomputes the frames in place (no allocation after the first call).
+    /// Recomputes the frames in place (no allocation after the first call; parallel
+    /// over faces).
     pub fn update(&mut self, verts: &[f32], faces: &[[u32; 3]]) {
         let v = |i: u32| Vec3::from_slice(&verts[3 * i as usize..3 * i as usize + 3]);
         let n = faces.len();
@@ -47,22 +48,29 @@ impl FaceFrames {
         self.rotations.resize(n, Quat::IDENTITY);
         self.matrices.resize(n, Mat3::IDENTITY);
         self.edge_sums.resize(n, 0.0);
-        for (k, f) in faces.iter().enumerate() {
-            let (a, b, c) = (v(f[0]), v(f[1]), v(f[2]));
-            self.centroids[k] = (a + b + c) / 3.0;
-            self.edge_sums[k] = (b - a).length() + (c - b).length() + (a - c).length();
-            let e1 = b - a;
-            let n = e1.cross(c - a);
-            let m = if e1.length_squared() > 1e-24 && n.length_squared() > 1e-24 {
-                let x = e1.normalize();
-                let z = n.normalize();
-                Mat3::from_cols(x, z.cross(x), z)
-            } else {
-                Mat3::IDENTITY
-            };
-            self.matrices[k] = m;
-            self.rotations[k] = Quat::from_mat3(&m).normalize();
-        }
+        self.centroids
+            .par_iter_mut()
+            .zip(self.rotations.par_iter_mut())
+            .zip(self.matrices.par_iter_mut())
+            .zip(self.edge_sums.par_iter_mut())
+            .zip(faces.par_iter())
+            .with_min_len(1024)
+            .for_each(|((((centroid, rotation), matrix), edge_sum), f)| {
+                let (a, b, c) = (v(f[0]), v(f[1]), v(f[2]));
+                *centroid = (a + b + c) / 3.0;
+                *edge_sum = (b - a).length() + (c - b).length() + (a - c).length();
+                let e1 = b - a;
+                let n = e1.cross(c - a);
+                let m = if e1.length_squared() > 1e-24 && n.length_squared() > 1e-24 {
+                    let x = e1.normalize();
+                    let z = n.normalize();
+                    Mat3::from_cols(x, z.cross(x), z)
+                } else {
+                    Mat3::IDENTITY
+                };
+                *matrix = m;
+                *rotation = Quat::from_mat3(&m).normalize();
+            });
     }
 }
 
@@ -148,44 +156,78 @@ impl FaceSkinning {
     /// Writes into `out` the Gaussians carried onto the posed mesh `frames` (computed
     /// with [`FaceFrames::update`] from the posed vertices). `rest` supplies the scales,
     /// opacities and colours, which skinning leaves unchanged apart from the stretch.
+    ///
+    /// Parallel over chunks of Gaussians; no allocation once `out` has the size of
+    /// `rest`. The baked local rotations are unit quaternions, so they are used as
+    /// stored.
     pub fn deform(&self, rest: &Gaussians, frames: &FaceFrames, out: &mut Gaussians) {
+        const CHUNK: usize = 512;
         let k = self.k;
-        out.clone_from(rest);
+        out.sh_degree = rest.sh_degree;
+        out.opacity_logits.clone_from(&rest.opacity_logits);
+        out.sh.clone_from(&rest.sh);
+        out.means.resize(rest.means.len(), 0.0);
+        out.quats.resize(rest.quats.len(), 0.0);
+        out.log_scales.resize(rest.log_scales.len(), 0.0);
         out.means
-            .par_chunks_mut(3)
-            .zip(out.quats.par_chunks_mut(4))
-            .zip(out.log_scales.par_chunks_mut(3))
+            .par_chunks_mut(3 * CHUNK)
+            .zip(out.quats.par_chunks_mut(4 * CHUNK))
+            .zip(out.log_scales.par_chunks_mut(3 * CHUNK))
+            .zip(rest.log_scales.par_chunks(3 * CHUNK))
             .enumerate()
-            .for_each(|(g, ((m, q), s))| {
-                let mut p = Vec3::ZERO;
-                let mut qsum = glam::Vec4::ZERO;
-                let mut stretch = 0.0;
-                let mut first: Option<Quat> = None;
-                for j in 0..k {
-                    let idx = g * k + j;
-                    let f = self.faces[idx] as usize;
-                    let w = self.weights[idx];
-                    let pl = Vec3::from_slice(&self.local_positions[3 * idx..3 * idx + 3]);
-                    p += w * (frames.centroids[f] + frames.matrices[f] * pl);
-                    let ql = quat_wxyz(&self.local_rotations[4 * idx..4 * idx + 4]);
-                    let qg = frames.rotations[f] * ql;
-                    let qg = match first {
-                        None => {
-                            first = Some(qg);
-                            qg
-                        }
-                        Some(q0) if q0.dot(qg) < 0.0 => -qg,
-                        Some(_) => qg,
-                    };
-                    qsum += w * glam::Vec4::from(qg);
-                    stretch += w * (frames.edge_sums[f] / self.rest_edge_sums[f].max(1e-12)).sqrt();
+            .for_each(|(c, (((means, quats), scales), rest_scales))| {
+                let g0 = c * CHUNK;
+                for (g, ((m, q), s)) in means
+                    .chunks_exact_mut(3)
+                    .zip(quats.chunks_exact_mut(4))
+                    .zip(scales.chunks_exact_mut(3))
+                    .enumerate()
+                {
+                    let (p, qsum, stretch) = self.carry(g0 + g, k, frames);
+                    m.copy_from_slice(&p.to_array());
+                    let qn = Quat::from_vec4(qsum).normalize();
+                    q.copy_from_slice(&[qn.w, qn.x, qn.y, qn.z]);
+                    let ds = stretch.max(1e-12).ln();
+                    for (s, r) in s.iter_mut().zip(&rest_scales[3 * g..3 * g + 3]) {
+                        *s = r + ds;
+                    }
                 }
-                m.copy_from_slice(&p.to_array());
-                let qn = Quat::from_vec4(qsum).normalize();
-                q.copy_from_slice(&[qn.w, qn.x, qn.y, qn.z]);
-                let ds = stretch.max(1e-12).ln();
-                s.iter_mut().for_each(|v| *v += ds);
             });
+    }
+
+    /// Gaussian `g` carried through its `k` faces: the weighted position, the weighted
+    /// (hemisphere-aligned, unnormalised) quaternion sum and the stretch factor.
+    #[inline(always)]
+    fn carry(&self, g: usize, k: usize, frames: &FaceFrames) -> (Vec3, glam::Vec4, f32) {
+        let row = g * k..(g + 1) * k;
+        let faces = &self.faces[row.clone()];
+        let weights = &self.weights[row.clone()];
+        let lp = &self.local_positions[3 * row.start..3 * row.end];
+        let lr = &self.local_rotations[4 * row.start..4 * row.end];
+        let mut p = Vec3::ZERO;
+        let mut qsum = glam::Vec4::ZERO;
+        let mut stretch = 0.0;
+        let mut q0 = glam::Vec4::ZERO;
+        for j in 0..k {
+            let f = faces[j] as usize;
+            let w = weights[j];
+            let pl = Vec3::new(lp[3 * j], lp[3 * j + 1], lp[3 * j + 2]);
+            p += w * (frames.centroids[f] + frames.matrices[f] * pl);
+            let ql = Quat::from_xyzw(lr[4 * j + 1], lr[4 * j + 2], lr[4 * j + 3], lr[4 * j]);
+            let qg = glam::Vec4::from(frames.rotations[f] * ql);
+            // q and −q are the same rotation: align every term with the first.
+            let qg = if j == 0 {
+                q0 = qg;
+                qg
+            } else if q0.dot(qg) < 0.0 {
+                -qg
+            } else {
+                qg
+            };
+            qsum += w * qg;
+            stretch += w * (frames.edge_sums[f] / self.rest_edge_sums[f].max(1e-12)).sqrt();
+        }
+        (p, qsum, stretch)
     }
 }
 

@@ -35,6 +35,17 @@ pub enum Command {
     Fit(crate::cmd::fit::Args),
     /// Show what an avatar file holds.
     Info(crate::cmd::info::Args),
+    /// Export an avatar: 3DGS PLY or .splat (per frame for a motion), rigged glTF with
+    /// animations, or a KHR_gaussian_splatting GLB.
+    Export(crate::cmd::export::Args),
+    /// Pose an avatar (joint rotations by name or a pose file) and write a picture or PLY.
+    Pose(crate::cmd::pose::Args),
+    /// List the motion library, or check its quality on an avatar.
+    Motions(crate::cmd::motions::Args),
+    /// Play a motion on an avatar and write a GIF, an MP4 or PNG frames.
+    Animate(crate::cmd::animate::Args),
+    /// Render an avatar: a still picture or a turntable.
+    Render(crate::cmd::render::Args),
     /// Measure the speed of the hot paths (rasterizer, LBS).
     #[command(subcommand)]
     Bench(crate::cmd::bench::BenchCommand),

@@ -251,3 +251,592 @@ fn model_commands_reject_bad_arguments() {
         None,
     );
 }
+
+/// A small valid views folder (4 views of a tetrahedron, 16²): inputs that get past the
+/// dataset so later checks (checkpoint, options) are reached.
+fn tiny_views(c: &Case, name: &str) {
+    c.write(
+        "tetra.obj",
+        b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n",
+    );
+    let out = Command::new(env!("CARGO_BIN_EXE_smalpets"))
+        .args(["views", "--asset", "tetra.obj", "--count", "4", "--holdout"])
+        .args(["1", "--size", "16", "--quiet", "-o", name])
+        .current_dir(c.dir.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn assets_that_are_broken() {
+    let c = Case::new();
+    let ds = c.path("ds");
+    c.write("trunc.glb", b"glTF\x02\x00\x00\x00\xff\xff\x00\x00");
+    c.fails(&["asset", "info", "trunc.glb"], &["trunc.glb"], None);
+    c.fails(
+        &["views", "--asset", "trunc.glb", "-o", "ds"],
+        &["trunc.glb"],
+        Some(&ds),
+    );
+    c.write("oob.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n");
+    c.fails(
+        &["views", "--asset", "oob.obj", "-o", "ds"],
+        &["oob.obj", "out of bounds"],
+        Some(&ds),
+    );
+    c.write(
+        "nan.ply",
+        b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n\
+          property float z\nelement face 1\nproperty list uchar int vertex_indices\n\
+          end_header\n0 0 0\nnan 1 0\n0 1 0\n3 0 1 2\n",
+    );
+    c.fails(
+        &["views", "--asset", "nan.ply", "-o", "ds"],
+        &["nan.ply", "non-finite"],
+        Some(&ds),
+    );
+    // A 3DGS header promising a million splats over four bytes of data.
+    c.write(
+        "short.ply",
+        b"ply\nformat binary_little_endian 1.0\nelement vertex 1000000\nproperty float x\n\
+          property float y\nproperty float z\nproperty float f_dc_0\nproperty float opacity\n\
+          end_header\n\x00\x00\x00\x00",
+    );
+    c.fails(
+        &["views", "--asset", "short.ply", "-o", "ds"],
+        &["short.ply", "1000000"],
+        Some(&ds),
+    );
+    c.write("pet.fbx", b"Kaydara FBX Binary  \x00");
+    c.fails(
+        &["asset", "info", "pet.fbx"],
+        &["pet.fbx", "not supported"],
+        None,
+    );
+    c.write(
+        "lost.gltf",
+        br#"{"asset":{"version":"2.0"},"buffers":[{"uri":"gone.bin","byteLength":12}]}"#,
+    );
+    c.fails(&["asset", "info", "lost.gltf"], &["lost.gltf"], None);
+}
+
+#[test]
+fn datasets_that_are_broken() {
+    let c = Case::new();
+    let out = c.path("out");
+    c.write(
+        "noframes/transforms.json",
+        br#"{"fl_x": 10, "w": 4, "h": 4}"#,
+    );
+    c.fails(
+        &["fit", "--views", "noframes", "-o", "out"],
+        &["noframes/transforms.json", "frames"],
+        Some(&out),
+    );
+    let frame = |file: &str| {
+        format!(
+            r#"{{"fl_x": 10, "w": 4, "h": 4, "frames": [{{"file_path": "{file}",
+                "transform_matrix": [[1,0,0,0],[0,1,0,0],[0,0,1,3],[0,0,0,1]]}}]}}"#
+        )
+    };
+    c.write("lost/transforms.json", frame("images/gone.png").as_bytes());
+    c.fails(
+        &["fit", "--views", "lost", "-o", "out"],
+        &["lost/images/gone.png"],
+        Some(&out),
+    );
+    // An 8 × 8 image where the intrinsics say 4 × 4.
+    let mut png = std::io::Cursor::new(Vec::new());
+    image::RgbaImage::new(8, 8)
+        .write_to(&mut png, image::ImageFormat::Png)
+        .unwrap();
+    c.write("sized/images/a.png", png.get_ref());
+    c.write("sized/transforms.json", frame("images/a.png").as_bytes());
+    c.fails(
+        &["fit", "--views", "sized", "-o", "out"],
+        &["sized/transforms.json", "size"],
+        Some(&out),
+    );
+    tiny_views(&c, "views");
+    c.write(
+        "out.checkpoint.json",
+        b"{\"format\": \"smalpets-fit-checkpoint-1\"",
+    );
+    c.fails(
+        &[
+            "fit", "--views", "views", "--preset", "fast", "--resume", "-o", "out",
+        ],
+        &["out.checkpoint.json"],
+        Some(&out),
+    );
+}
+
+/// A valid synthetic body model with `verts` vertices.
+fn synthetic(verts: usize) -> smalpets_smal::BodyModel {
+    smalpets_smal::synthetic::synthetic_model(smalpets_smal::synthetic::SyntheticSpec {
+        verts,
+        betas: 2,
+        influences: 2,
+        posedirs: false,
+        seed: 3,
+    })
+}
+
+#[test]
+fn body_models_and_avatars_that_do_not_fit() {
+    let c = Case::new();
+    // A 12-vertex model with the skinning weights of a 16-vertex one.
+    let mut m = synthetic(12);
+    m.weights = synthetic(16).weights;
+    let p = c.path("wrong.safetensors");
+    let bytes = smalpets_smal::format::model_to_bytes(&m, &p).unwrap();
+    c.write("wrong.safetensors", &bytes);
+    c.fails(
+        &["model", "info", "--smal", "wrong.safetensors"],
+        &["wrong.safetensors"],
+        None,
+    );
+    let png = c.path("pose.png");
+    c.fails(
+        &[
+            "model",
+            "pose",
+            "--smal",
+            "wrong.safetensors",
+            "-o",
+            "pose.png",
+        ],
+        &["wrong.safetensors"],
+        Some(&png),
+    );
+    // An avatar of a future format version, and a body model passed as an avatar.
+    let good = synthetic(12);
+    let mut g = smalpets_splat::Gaussians::new(0);
+    g.push([0.0; 3], [-3.0; 3], [1.0, 0.0, 0.0, 0.0], 0.0, &[0.0; 3]);
+    let avatar = smalpets_rig::avatar::Avatar {
+        model: smalpets_rig::avatar::ModelId::of(&good),
+        params: smalpets_smal::BodyParams::zeros(&good),
+        rest_verts: good.v_template.clone(),
+        faces: good.faces.clone(),
+        skinning: smalpets_rig::skinning::FaceSkinning::bake(&good.v_template, &good.faces, &g, 2),
+        gaussians: g,
+        provenance: "{}".into(),
+    };
+    let v1 = c.path("v1.safetensors");
+    avatar.save(&v1).unwrap();
+    let mut future = std::fs::read(&v1).unwrap();
+    let key = br#""version":"1""#;
+    let at = future
+        .windows(key.len())
+        .position(|w| w == key)
+        .expect("the version is in the header");
+    future[at + key.len() - 2] = b'9';
+    c.write("future.safetensors", &future);
+    c.fails(
+        &["info", "future.safetensors"],
+        &["future.safetensors", "version 9"],
+        None,
+    );
+    let model = smalpets_smal::format::model_to_bytes(&good, &p).unwrap();
+    c.write("model.safetensors", &model);
+    c.fails(
+        &["info", "model.safetensors"],
+        &["model.safetensors", "not a smalpets avatar"],
+        None,
+    );
+}
+
+#[test]
+fn model_build_rejects_inconsistent_inputs() {
+    let c = Case::new();
+    c.write(
+        "t.obj",
+        b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n",
+    );
+    c.write("tree.json", br#"{"parents": [-1, 0]}"#);
+    c.write("parts.json", b"[0, 1, 1]");
+    let out = c.path("m.safetensors");
+    let build = |parts: &str, tree: &str| {
+        [
+            "model",
+            "build",
+            "--template",
+            "t.obj",
+            "--parts",
+            parts,
+            "--parents",
+            tree,
+            "-o",
+            "m.safetensors",
+        ]
+        .map(str::to_string)
+    };
+    let args = build("parts.json", "tree.json");
+    c.fails(
+        &args.iter().map(String::as_str).collect::<Vec<_>>(),
+        &["parts.json", "face-part labels"],
+        Some(&out),
+    );
+    c.write("parts4.json", b"[0, 1, 1, 0]");
+    c.write("cycle.json", br#"{"parents": [-1, 2, 1]}"#);
+    let args = build("parts4.json", "cycle.json");
+    c.fails(
+        &args.iter().map(String::as_str).collect::<Vec<_>>(),
+        &["parents"],
+        Some(&out),
+    );
+}
+
+#[test]
+fn unwritable_outputs_fail_before_any_work() {
+    let c = Case::new();
+    c.write(
+        "tetra.obj",
+        b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n",
+    );
+    // A read-only folder, unless we are root (who may write anyway): then /proc, where
+    // nobody can create anything.
+    let ro = c.path("ro");
+    std::fs::create_dir(&ro).unwrap();
+    let mut perms = std::fs::metadata(&ro).unwrap().permissions();
+    perms.set_readonly(true);
+    std::fs::set_permissions(&ro, perms).unwrap();
+    let parent = if std::fs::write(ro.join("probe"), b"").is_ok() {
+        PathBuf::from("/proc")
+    } else {
+        ro.clone()
+    };
+    let ds = parent.join("smalpets-ds");
+    let ds_arg = ds.to_str().unwrap();
+    let start = std::time::Instant::now();
+    c.fails(
+        &["views", "--asset", "tetra.obj", "-o", ds_arg],
+        &[ds_arg],
+        Some(&ds),
+    );
+    let out = parent.join("smalpets-out");
+    let out_arg = out.to_str().unwrap();
+    c.fails(
+        &[
+            "fit",
+            "--asset",
+            "tetra.obj",
+            "--preset",
+            "default",
+            "-o",
+            out_arg,
+        ],
+        &[out_arg],
+        Some(&out),
+    );
+    // Both fail at once rather than after rendering or training.
+    assert!(start.elapsed().as_secs() < 20, "{:?}", start.elapsed());
+    let mut perms = std::fs::metadata(&ro).unwrap().permissions();
+    #[allow(clippy::permissions_set_readonly_false)]
+    perms.set_readonly(false);
+    std::fs::set_permissions(&ro, perms).unwrap();
+}
+
+#[test]
+fn bench_rejects_impossible_sizes() {
+    let c = Case::new();
+    c.fails(&["bench", "lbs", "--verts", "0"], &["--verts"], None);
+    c.fails(&["bench", "raster", "--n", "99999999999"], &["--n"], None);
+    c.fails(&["bench", "raster", "--iters", "0"], &["--iters"], None);
+}
+
+/// PNG bytes of an image.
+fn png_bytes(img: image::DynamicImage) -> Vec<u8> {
+    let mut png = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut png, image::ImageFormat::Png).unwrap();
+    png.into_inner()
+}
+
+#[test]
+fn fit_rejects_bad_photos() {
+    let c = Case::new();
+    let out = c.path("out");
+    let photo = image::RgbImage::from_pixel(64, 64, image::Rgb([120, 90, 60]));
+    c.write("photo.png", &png_bytes(photo.into()));
+    c.write("tiny.png", &png_bytes(image::RgbImage::new(16, 16).into()));
+    c.write("notaphoto.png", b"this is not an image");
+    c.write(
+        "mask32.png",
+        &png_bytes(image::GrayImage::from_pixel(32, 32, image::Luma([255])).into()),
+    );
+    c.write(
+        "empty.png",
+        &png_bytes(image::GrayImage::new(64, 64).into()),
+    );
+    c.write(
+        "clear.png",
+        &png_bytes(image::RgbaImage::new(64, 64).into()),
+    );
+    let fit = |args: &[&str], mentions: &[&str]| {
+        let mut all = vec!["fit"];
+        all.extend_from_slice(args);
+        all.extend_from_slice(&["--preset", "fast", "-o", "out"]);
+        c.fails(&all, mentions, Some(&out));
+    };
+    fit(&["--image", "tiny.png"], &["tiny.png", "16×16"]);
+    fit(
+        &["--image", "notaphoto.png"],
+        &["notaphoto.png", "not a readable image"],
+    );
+    fit(&["--image", "nowhere.png"], &["nowhere.png"]);
+    fit(
+        &["--image", "photo.png", "--mask", "mask32.png"],
+        &["photo.png", "32×32", "mask"],
+    );
+    fit(
+        &["--image", "photo.png", "--mask", "empty.png"],
+        &["photo.png", "empty"],
+    );
+    fit(&["--image", "clear.png"], &["clear.png", "transparent"]);
+    fit(
+        &["--image", "photo.png", "--mask", "notaphoto.png"],
+        &["notaphoto.png", "mask"],
+    );
+}
+
+#[test]
+fn export_rejects_bad_arguments() {
+    let c = Case::new();
+    let model = smalpets_smal::quadruped::builtin();
+    let avatar = smalpets_rig::drive::surface_avatar(
+        model,
+        &smalpets_smal::BodyParams::zeros(model),
+        200,
+        0,
+    )
+    .unwrap();
+    avatar.save(&c.path("a.safetensors")).unwrap();
+    let obj = c.path("out.obj");
+    c.fails(
+        &[
+            "export",
+            "a.safetensors",
+            "--format",
+            "obj",
+            "-o",
+            "out.obj",
+        ],
+        &["unknown export format `obj`"],
+        Some(&obj),
+    );
+    let glb = c.path("a.glb");
+    c.fails(
+        &[
+            "export",
+            "missing.safetensors",
+            "--format",
+            "rigged-glb",
+            "-o",
+            "a.glb",
+        ],
+        &["missing.safetensors"],
+        Some(&glb),
+    );
+    c.fails(
+        &[
+            "export",
+            "a.safetensors",
+            "--format",
+            "rigged-glb",
+            "-o",
+            "no/such/dir/a.glb",
+        ],
+        &["no/such/dir/a.glb"],
+        None,
+    );
+    c.fails(
+        &[
+            "export",
+            "a.safetensors",
+            "--format",
+            "rigged-glb",
+            "--motion",
+            "moonwalk",
+            "-o",
+            "a.glb",
+        ],
+        &["moonwalk"],
+        Some(&glb),
+    );
+    let seq = c.path("seq");
+    c.fails(
+        &[
+            "export",
+            "a.safetensors",
+            "--format",
+            "ply",
+            "--motion",
+            "walk",
+            "--motion",
+            "sit",
+            "-o",
+            "seq",
+        ],
+        &["--motion", "rigged-glb"],
+        Some(&seq),
+    );
+    c.fails(
+        &[
+            "export",
+            "a.safetensors",
+            "--format",
+            "splat-glb",
+            "--motion",
+            "walk",
+            "--frames",
+            "2",
+            "--frame",
+            "5",
+            "-o",
+            "a.glb",
+        ],
+        &["--frame 5", "2 frames"],
+        Some(&glb),
+    );
+    // A sequence into a folder that holds something already: refused, left as it was.
+    c.write("full/keep.txt", b"mine");
+    c.fails(
+        &[
+            "export",
+            "a.safetensors",
+            "--format",
+            "ply",
+            "--motion",
+            "walk",
+            "--frames",
+            "2",
+            "-o",
+            "full",
+        ],
+        &["full"],
+        None,
+    );
+    assert_eq!(std::fs::read_dir(c.path("full")).unwrap().count(), 1);
+}
+
+/// A small avatar on the built-in body (Gaussians sampled on its surface), saved in
+/// the case folder; with `foreign`, it claims another body model.
+fn small_avatar(c: &Case, name: &str, foreign: bool) -> PathBuf {
+    let m = smalpets_smal::quadruped::builtin();
+    let mut av =
+        smalpets_rig::drive::surface_avatar(m, &smalpets_smal::BodyParams::zeros(m), 200, 0)
+            .unwrap();
+    if foreign {
+        av.model.name = "another model".into();
+        av.model.hash = "0123456789abcdef".into();
+    }
+    let p = c.path(name);
+    av.save(&p).unwrap();
+    p
+}
+
+#[test]
+fn pose_and_animate_reject_bad_inputs() {
+    let c = Case::new();
+    small_avatar(&c, "dog.safetensors", false);
+    small_avatar(&c, "other.safetensors", true);
+    let gif = c.path("out.gif");
+    c.fails(
+        &[
+            "animate",
+            "dog.safetensors",
+            "--motion",
+            "moonwalk",
+            "-o",
+            "out.gif",
+        ],
+        &["moonwalk", "walk"],
+        Some(&gif),
+    );
+    c.fails(
+        &[
+            "animate",
+            "other.safetensors",
+            "--motion",
+            "walk",
+            "-o",
+            "out.gif",
+        ],
+        &["other.safetensors", "another model"],
+        Some(&gif),
+    );
+    c.write("broken.toml", b"[[key]]\ntime = -1\n");
+    c.fails(
+        &[
+            "animate",
+            "dog.safetensors",
+            "--motion",
+            "broken.toml",
+            "-o",
+            "out.gif",
+        ],
+        &["broken.toml"],
+        Some(&gif),
+    );
+    let png = c.path("frame.png");
+    c.write("pose.toml", b"wings = [0, 0, 10]\n");
+    c.fails(
+        &[
+            "pose",
+            "dog.safetensors",
+            "--pose",
+            "pose.toml",
+            "-o",
+            "frame.png",
+        ],
+        &["pose.toml", "wings"],
+        Some(&png),
+    );
+    c.write("pose.json", b"{\"head\": [1, 2]");
+    c.fails(
+        &[
+            "pose",
+            "dog.safetensors",
+            "--pose",
+            "pose.json",
+            "-o",
+            "frame.png",
+        ],
+        &["pose.json"],
+        Some(&png),
+    );
+    c.fails(
+        &[
+            "pose",
+            "dog.safetensors",
+            "--set",
+            "tail=0,x,0",
+            "-o",
+            "frame.png",
+        ],
+        &["tail=0,x,0"],
+        Some(&png),
+    );
+    c.fails(
+        &[
+            "pose",
+            "other.safetensors",
+            "--set",
+            "head=0,0,10",
+            "-o",
+            "frame.png",
+        ],
+        &["another model"],
+        Some(&png),
+    );
+    c.fails(
+        &["motions", "--check", "missing.safetensors"],
+        &["missing.safetensors"],
+        None,
+    );
+}

@@ -7,6 +7,7 @@ use super::sh::colour_vjp;
 use crate::mat::{self, M3};
 use crate::options::RenderOptions;
 use crate::project::{View, geometry, raw_colour, sigmoid, view_dir};
+use multiversion::multiversion;
 use smalpets_splat::Gaussians;
 
 /// One Gaussian's parameter gradients (slices into `GaussianGrads`).
@@ -20,7 +21,12 @@ pub(crate) struct GradSlots<'a> {
     pub mean2d_grad_norm: &'a mut f32,
 }
 
-/// Chains the summed screen-space gradient `sg` of Gaussian `i` to its parameters.
+/// Chains the summed screen-space gradient `sg` of Gaussian `i` to its parameters
+/// (multiversioned like `project::project_one`).
+#[multiversion(targets(
+    "x86_64+avx512f+avx512bw+avx512cd+avx512dq+avx512vl+avx2+fma+bmi1+bmi2+lzcnt+popcnt",
+    "x86_64+avx2+fma+bmi1+bmi2+lzcnt+popcnt",
+))]
 pub(crate) fn project_vjp(
     g: &Gaussians,
     i: usize,

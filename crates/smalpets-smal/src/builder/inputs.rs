@@ -159,8 +159,16 @@ fn read_obj(path: &Path) -> Result<(Vec<f32>, Vec<[u32; 3]>), SmalError> {
         ignore_lines: true,
         ..Default::default()
     };
-    let (models, _) = tobj::load_obj(path, &opts)
-        .map_err(|e| invalid(path, "mesh", format!("is not a readable OBJ mesh ({e})")))?;
+    let file = std::fs::File::open(path).map_err(|source| SmalError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    // Materials are not needed, and `tobj` 4 panics on some malformed MTL files: never
+    // read them.
+    let (models, _) = tobj::load_obj_buf(&mut std::io::BufReader::new(file), &opts, |_| {
+        Err(tobj::LoadError::OpenFileFailed)
+    })
+    .map_err(|e| invalid(path, "mesh", format!("is not a readable OBJ mesh ({e})")))?;
     let mut verts = Vec::new();
     let mut faces = Vec::new();
     for m in models {

@@ -206,6 +206,10 @@ impl Header {
                     let count = count.parse::<usize>().map_err(|_| {
                         bad(line_no, format!("the count `{count}` of element `{name}` is not a non-negative integer"))
                     })?;
+                    // Readers look elements up by name, so a second one would be ignored.
+                    if elements.iter().any(|e| e.name == name) {
+                        return Err(bad(line_no, format!("two elements are named `{name}`")));
+                    }
                     elements.push(ElementDef {
                         name: name.to_string(),
                         count,
@@ -410,6 +414,11 @@ mod tests {
             (
                 "ply\nformat ascii 1.0\nbogus\nend_header\n",
                 "unknown keyword",
+            ),
+            (
+                // Found by fuzzing (fuzz/README.md): a second `face` element.
+                "ply\nformat ascii 1.0\nelement face 1\nelement face 2\nend_header\n",
+                "two elements",
             ),
         ] {
             let e = parse(text).unwrap_err().to_string();

@@ -21,13 +21,23 @@ pub(super) fn load(path: &Path) -> Result<(AssetContent, AssetStats), ViewsError
         single_index: true,
         ..Default::default()
     };
-    let (models, mtls) = tobj::load_obj(path, &opts).map_err(|source| ViewsError::Obj {
+    let text = std::fs::read_to_string(path).map_err(|source| ViewsError::Read {
         path: path.to_path_buf(),
         source,
     })?;
+    let obj_err = |source| ViewsError::Obj {
+        path: path.to_path_buf(),
+        source,
+    };
+    if !face_indices_in_range(&text) {
+        return Err(obj_err(tobj::LoadError::FaceVertexOutOfBounds));
+    }
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let (models, mtls) =
+        tobj::load_obj_buf(&mut text.as_bytes(), &opts, |mtl| load_mtl(&dir.join(mtl)))
+            .map_err(obj_err)?;
     // A missing or broken MTL leaves the mesh flat grey rather than failing the import.
     let mtls = mtls.unwrap_or_default();
-    let dir = path.parent().unwrap_or(Path::new("."));
     let mut mesh = Mesh::default();
     let mut tex_cache: HashMap<String, usize> = HashMap::new();
     for m in &mtls {
@@ -120,4 +130,49 @@ pub(super) fn load(path: &Path) -> Result<(AssetContent, AssetStats), ViewsError
     stats.meshes = models.len();
     stats.count_mesh(&mesh);
     Ok((AssetContent::Mesh(mesh), stats))
+}
+
+/// Reads an MTL file through `tobj`, refusing one whose colour lines (`Ka`, `Kd`, `Ks`,
+/// `Ke`) have fewer than three values: `tobj` 4 panics on those (found by fuzzing, see
+/// fuzz/README.md).
+fn load_mtl(path: &Path) -> tobj::MTLLoadResult {
+    let text = std::fs::read_to_string(path).map_err(|_| tobj::LoadError::OpenFileFailed)?;
+    let short_colour = text.lines().any(|line| {
+        let mut words = line.split_whitespace();
+        matches!(words.next(), Some("Ka" | "Kd" | "Ks" | "Ke")) && words.count() < 3
+    });
+    if short_colour {
+        return Err(tobj::LoadError::MaterialParseError);
+    }
+    tobj::load_mtl_buf(&mut text.as_bytes())
+}
+
+/// Whether every face index can refer to an element: `tobj` 4 turns a zero, a relative
+/// index reaching before the first element or a huge one into a wrapped `usize` and
+/// multiplies it unchecked (an overflow panic in debug builds; found by fuzzing, see
+/// fuzz/README.md). No valid index exceeds the file's line count.
+fn face_indices_in_range(text: &str) -> bool {
+    let lines = text.lines().count() as i64;
+    let mut seen = [0i64; 3]; // v, vt, vn so far
+    for line in text.lines() {
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("v") => seen[0] += 1,
+            Some("vt") => seen[1] += 1,
+            Some("vn") => seen[2] += 1,
+            Some("f" | "l" | "p") => {
+                for corner in words {
+                    for (k, i) in corner.split('/').enumerate().take(3) {
+                        // Empty and unparsable indices are tobj's to report.
+                        let Ok(i) = i.parse::<i64>() else { continue };
+                        if i == 0 || i < -seen[k] || i > lines {
+                            return false;
+                        }
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    true
 }

@@ -3,6 +3,7 @@
 
 use std::time::Instant;
 
+mod animate;
 mod lbs;
 mod raster;
 
@@ -15,12 +16,16 @@ pub enum BenchCommand {
     /// Time LBS forward and forward + backward on a synthetic 3889-vertex, 35-joint model
     /// (the official SMAL's size), with and without pose blend shapes, on one thread.
     Lbs(lbs::LbsArgs),
+    /// Time one animation frame of a synthetic 50k-Gaussian avatar: LBS + face frames +
+    /// face-based skinning (K = 10), and the forward render at 256², with the frame rate.
+    Animate(animate::AnimateArgs),
 }
 
 pub fn run(c: BenchCommand) -> anyhow::Result<()> {
     match c {
         BenchCommand::Raster(a) => raster::run(a),
         BenchCommand::Lbs(a) => lbs::run(a),
+        BenchCommand::Animate(a) => animate::run(a),
     }
 }
 
@@ -55,7 +60,7 @@ fn cpu_ms() -> f64 {
 }
 
 /// Peak resident set size of this process in MB (Linux `VmHWM`; 0 elsewhere).
-fn peak_rss_mb() -> f64 {
+pub(super) fn peak_rss_mb() -> f64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
         .and_then(|s| {

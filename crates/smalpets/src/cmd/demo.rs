@@ -5,6 +5,8 @@
 //! 2. The whole fitting path on an asset the program makes itself: the built-in dog with
 //!    a procedural coat, exported as a vertex-coloured GLB, then `smalpets fit` on it
 //!    (views → registration → Stage I → Stage II → skinning bake) into `avatar/`.
+//! 3. The fitted avatar walking: `smalpets animate avatar/avatar.safetensors --motion
+//!    walk -o walk.gif`.
 //!
 //! Each step stays one function here, so later stages (animation) extend the list.
 
@@ -53,6 +55,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     if !args.no_fit {
         fit_demo_avatar(&args.output, args.preset)?;
+        walk_gif(&args.output)?;
     }
     Ok(())
 }
@@ -74,6 +77,7 @@ pub fn fit_demo_avatar(dir: &Path, preset: super::fit::PresetArg) -> anyhow::Res
     super::fit::run(super::fit::Args {
         asset: Some(glb),
         views: None,
+        photo: Default::default(),
         smal: Default::default(),
         family: "dog".into(),
         preset,
@@ -91,6 +95,20 @@ pub fn fit_demo_avatar(dir: &Path, preset: super::fit::PresetArg) -> anyhow::Res
         out.join("avatar.safetensors").display()
     );
     Ok(())
+}
+
+/// Animates the demo avatar walking into `walk.gif`.
+pub fn walk_gif(dir: &Path) -> anyhow::Result<()> {
+    super::animate::run(super::animate::Args {
+        avatar: dir.join("avatar").join("avatar.safetensors"),
+        motion: "walk".into(),
+        frames: None,
+        fps: 24.0,
+        camera: super::animate::stage::CameraMode::Auto,
+        size: 192,
+        output: dir.join("walk.gif"),
+        smal: Default::default(),
+    })
 }
 
 /// A tan-and-cream coat with a dark saddle and irregular patches, from each vertex's

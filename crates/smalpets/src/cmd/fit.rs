@@ -25,8 +25,10 @@ use super::body_model::SmalArg;
 use super::model::mesh_out::{MeshFormat, write_mesh};
 use super::model::render::write_png;
 
+mod photo;
+
 #[derive(Debug, clap::Args)]
-#[command(group = clap::ArgGroup::new("input").required(true).args(["asset", "views"]))]
+#[command(group = clap::ArgGroup::new("input").required(true).args(["asset", "views", "image"]))]
 pub struct Args {
     /// A 3D asset of the animal (.glb, .gltf, .obj, .ply, 3DGS .ply): its views are
     /// rendered first.
@@ -35,6 +37,8 @@ pub struct Args {
     /// A views folder written by `smalpets views` (or any nerfstudio transforms.json).
     #[arg(long)]
     pub views: Option<PathBuf>,
+    #[command(flatten)]
+    pub photo: photo::PhotoArgs,
     #[command(flatten)]
     pub smal: SmalArg,
     /// Shape family: its prior guides registration and the fit (cat, dog, horse, ...).
@@ -126,18 +130,35 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         .with_context(|| format!("cannot create the output folder {}", a.output.display()))?;
     let root = staged.path().to_path_buf();
 
-    let views_dir = match (&a.asset, &a.views) {
+    let photo = match &a.photo.image {
+        Some(_) => Some(photo::prepare(
+            &a.photo,
+            &model,
+            &a.family,
+            opts.preset,
+            &root,
+            a.quiet,
+        )?),
+        None => None,
+    };
+    let asset = photo
+        .as_ref()
+        .map(|p| p.proxy_path.clone())
+        .or_else(|| a.asset.clone());
+    let views_dir = match (&asset, &a.views) {
         (Some(asset), _) => {
             let dir = root.join("views");
-            super::views::run(super::views::Args::for_fit(
-                asset,
-                &dir,
-                2 * opts.image_size,
-            ))?;
+            let mut views = super::views::Args::for_fit(asset, &dir, 2 * opts.image_size);
+            views.quiet = a.quiet;
+            if photo.is_some() {
+                // The proxy is written in the body model's frame: no guessing needed.
+                (views.up, views.forward) = (Some(photo::PROXY_UP), Some(photo::PROXY_FORWARD));
+            }
+            super::views::run(views)?;
             dir
         }
         (None, Some(v)) => v.clone(),
-        (None, None) => unreachable!("clap requires --asset or --views"),
+        (None, None) => unreachable!("clap requires --asset, --views or --image"),
     };
     let ds = smalpets_views::read_dataset(&views_dir)?;
     let data = TrainData::new(
@@ -159,9 +180,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         every: a.checkpoint_every,
         resume: a.resume,
     };
-    if a.resume && !a.quiet && checkpoint.path.exists() {
-        eprintln!("resuming from {}", checkpoint.path.display());
-    }
+    // Said once the checkpoint has been read (at the first progress event), so a bad
+    // checkpoint gives the error alone.
+    let mut announce = a.resume && !a.quiet && checkpoint.path.exists();
     let mut show = Display::new(a.quiet, a.json);
     let out = fit(
         &model,
@@ -169,7 +190,12 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         &opts,
         Some(&a.family),
         Some(&checkpoint),
-        &mut |p| show.event(p),
+        &mut |p| {
+            if std::mem::take(&mut announce) {
+                eprintln!("resuming from {}", checkpoint.path.display());
+            }
+            show.event(p)
+        },
     )?;
     show.finish();
     let reg = &out.report.registration;
@@ -188,13 +214,15 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 
     let skinning = FaceSkinning::bake(&out.verts, &model.faces, &out.stage2, opts.skinning_k);
     let input = a
-        .asset
+        .photo
+        .image
         .as_ref()
+        .or(a.asset.as_ref())
         .or(a.views.as_ref())
         .expect("one input")
         .display()
         .to_string();
-    let report = json!({
+    let mut report = json!({
         "input": input,
         "model": { "name": model.name, "hash": ModelId::of(&model).hash, "source": a.smal.describe() },
         "family": a.family,
@@ -216,6 +244,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         provenance: json!({ "input": input, "preset": opts.preset, "seed": opts.seed }).to_string(),
     };
     avatar.save(&root.join("avatar.safetensors"))?;
+    // The fit's memory high-water mark (training is over; the preview adds little).
+    report["peak_rss_mb"] = json!(super::bench::peak_rss_mb());
+    if let Some(p) = photo {
+        report["photo"] = photo::finish(p, ds.normalized_from_asset, &out.stage2, &root)?;
+    }
     let text = serde_json::to_string_pretty(&report).expect("report serialises");
     smalpets_core::atomic::write_atomic(root.join("report.json"), text.as_bytes())?;
     write_png(&root.join("preview.png"), &preview(&data, &out)?)?;

@@ -1,12 +1,17 @@
 //! One module per subcommand; `run` dispatches.
 
+pub mod animate;
 pub mod asset;
 pub mod bench;
 pub mod body_model;
 pub mod demo;
+pub mod export;
 pub mod fit;
 pub mod info;
 pub mod model;
+pub mod motions;
+pub mod pose;
+pub mod render;
 pub mod views;
 
 use crate::cli::{Cli, Command};
@@ -19,6 +24,11 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Views(a) => views::run(a),
         Command::Fit(a) => fit::run(a),
         Command::Info(a) => info::run(a),
+        Command::Export(a) => export::run(a),
+        Command::Pose(a) => pose::run(a),
+        Command::Motions(a) => motions::run(a),
+        Command::Animate(a) => animate::run(a),
+        Command::Render(a) => render::run(a),
         Command::Bench(c) => bench::run(c),
     }
 }

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use smalpets_smal::builder::inputs::{BuildFiles, read_build_input};
 use smalpets_smal::builder::{BuildOptions, JointSource, build_model};
-use smalpets_smal::{BodyModel, BodyParams, Lbs, SmalError, quadruped};
+use smalpets_smal::{BodyModel, BodyParams, Lbs, quadruped};
 
 use super::body_model::SmalArg;
 use mesh_out::MeshFormat;
@@ -58,7 +58,9 @@ pub struct PoseArgs {
     pub betas: Vec<String>,
     /// Rotate a joint: JOINT=RX,RY,RZ, an axis-angle vector in DEGREES (direction = axis,
     /// length = angle) in the SMAL frame (x forward, y left, z up), relative to the
-    /// joint's parent. E.g. LLeg1=0,-70,0 swings the left front leg forward. Repeatable.
+    /// joint's parent. JOINT is a joint name or a plain word (left_front_leg, tail, head,
+    /// jaw, ears, spine, ...). E.g. LLeg1=0,-70,0 swings the left front leg forward.
+    /// Repeatable.
     #[arg(long = "set", value_name = "JOINT=RX,RY,RZ")]
     pub sets: Vec<String>,
     /// Output file: .obj, .ply or .glb for the mesh, .png for a shaded picture.
@@ -239,25 +241,10 @@ pub fn pose_params(
         }
         p.betas[idx] = number(v, &format!("--beta `{b}`"))?;
     }
-    for s in sets {
-        let (joint, v) = s
-            .split_once('=')
-            .with_context(|| format!("--set `{s}` is not JOINT=RX,RY,RZ"))?;
-        let j = model
-            .joint_index(joint.trim())
-            .ok_or_else(|| SmalError::UnknownJoint {
-                name: joint.trim().to_string(),
-                known: model.joint_names.join(", "),
-            })?;
-        let comps: Vec<&str> = v.split(',').collect();
-        if comps.len() != 3 {
-            bail!("--set `{s}`: expected three comma-separated degrees RX,RY,RZ");
-        }
-        for (c, x) in comps.iter().enumerate() {
-            p.pose[3 * j + c] = number(x, &format!("--set `{s}`"))?.to_radians();
-        }
-    }
-    Ok(p)
+    // Joint names, plain words and the rotation syntax live in the rig crate, shared
+    // with `smalpets pose`.
+    let spec = smalpets_rig::pose::parse_pose(model, None, sets)?;
+    Ok(smalpets_rig::pose::apply(&p, &spec.resolve(model)))
 }
 
 fn pose(a: &PoseArgs) -> anyhow::Result<()> {
@@ -306,7 +293,13 @@ fn build(a: &BuildArgs) -> anyhow::Result<()> {
         smoothing_iterations: a.smoothing,
         ..Default::default()
     };
-    let (model, report) = build_model(&input, &options)?;
+    // The builder checks the inputs against each other; name the files it was given.
+    let (model, report) = build_model(&input, &options).with_context(|| {
+        let mut names = vec![a.template.display().to_string()];
+        names.extend(a.parts.iter().map(|p| p.display().to_string()));
+        names.push(a.parents.display().to_string());
+        format!("the inputs {} do not fit together", names.join(", "))
+    })?;
     smalpets_smal::save_model(&model, &a.output)?;
     println!(
         "built {}: {} vertices, {} faces, {} joints, {} shape directions",

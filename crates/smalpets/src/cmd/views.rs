@@ -56,6 +56,9 @@ pub struct Args {
     /// Also write an 8-view contact sheet PNG beside the dataset (OUTPUT.contact.png).
     #[arg(long)]
     pub contact_sheet: bool,
+    /// Print nothing but errors.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 impl Args {
@@ -80,6 +83,7 @@ impl Args {
             animation: None,
             lit: false,
             contact_sheet: false,
+            quiet: false,
         }
     }
 }
@@ -179,7 +183,12 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         normalized_from_asset: m,
         notes,
     };
-    let bar = ProgressBar::new(a.count as u64).with_style(
+    let bar = if a.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(a.count as u64)
+    }
+    .with_style(
         ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} views ({elapsed})")
             .expect("valid template")
             .progress_chars("=> "),
@@ -188,23 +197,27 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let start = std::time::Instant::now();
     let dir = write_dataset(&asset, &spec, &a.output, &|| bar.inc(1))?;
     bar.finish_and_clear();
-    eprintln!(
-        "wrote {} views ({}x{}) to {} in {:.2} s (up {up}, forward [{:.2}, {:.2}, {:.2}])",
-        a.count,
-        a.size,
-        a.size,
-        dir.display(),
-        start.elapsed().as_secs_f64(),
-        forward.x,
-        forward.y,
-        forward.z
-    );
+    if !a.quiet {
+        eprintln!(
+            "wrote {} views ({}x{}) to {} in {:.2} s (up {up}, forward [{:.2}, {:.2}, {:.2}])",
+            a.count,
+            a.size,
+            a.size,
+            dir.display(),
+            start.elapsed().as_secs_f64(),
+            forward.x,
+            forward.y,
+            forward.z
+        );
+    }
     if a.contact_sheet {
         let content = transformed(&asset.content, m);
         let sheet = contact_sheet(&content, &views, 256, &render, &asset.path)?;
         let path = sheet_path(&dir);
         write_atomic(&path, &encode_png(&sheet, &path)?)?;
-        eprintln!("wrote the contact sheet {}", path.display());
+        if !a.quiet {
+            eprintln!("wrote the contact sheet {}", path.display());
+        }
     }
     Ok(())
 }

@@ -32,6 +32,11 @@ pub struct LbsArgs {
 }
 
 pub fn run(a: LbsArgs) -> anyhow::Result<()> {
+    if a.verts < 3 || a.iters == 0 {
+        anyhow::bail!(
+            "--verts must be at least 3 (each synthetic joint is regressed from 3 vertices) and --iters at least 1"
+        );
+    }
     if !a.json {
         println!(
             "LBS, {} vertices, 35 joints, {} shape directions, {} influences/vertex, one thread, median of {} (warm-up {})",

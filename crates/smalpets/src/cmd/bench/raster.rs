@@ -21,7 +21,13 @@ pub struct RasterArgs {
     json: bool,
 }
 
+/// The largest `--n`: a degree-3 cloud of this size and its training state take a few GB.
+const MAX_N: usize = 2_000_000;
+
 pub fn run(a: RasterArgs) -> anyhow::Result<()> {
+    if a.iters == 0 || a.n.iter().any(|&n| n > MAX_N) {
+        anyhow::bail!("--iters must be at least 1 and each --n at most {MAX_N} Gaussians");
+    }
     let cam = bench_scene::camera();
     let opts = RenderOptions::default();
     if !a.json {

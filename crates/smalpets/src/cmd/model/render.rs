@@ -28,11 +28,16 @@ pub fn render_body(verts: &[f32], faces: &[[u32; 3]], size: u32) -> RgbaImage {
     render_mesh(&mesh, &cam, &opts)
 }
 
-/// A camera from the front-left three-quarter view that fits `pos` into the picture:
-/// starting from the bounding sphere, the target and distance are corrected three times
-/// from where the points actually project (perspective makes near parts loom larger).
+/// A camera from the front-left three-quarter view that fits `pos` into the picture.
 fn frame(pos: &[Vec3], size: u32) -> Camera {
-    let view = Vec3::new(0.6, 1.0, 0.32).normalize();
+    frame_view(pos, size, Vec3::new(0.6, 1.0, 0.32).normalize(), Vec3::Z)
+}
+
+/// A camera looking along `-view` (unit, from the target towards the eye) with `up`
+/// up, that fits `pos` into the picture: starting from the bounding sphere, the target
+/// and distance are corrected three times from where the points actually project
+/// (perspective makes near parts loom larger).
+pub fn frame_view(pos: &[Vec3], size: u32, view: Vec3, up: Vec3) -> Camera {
     let (lo, hi) = pos.iter().fold(
         (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
         |(l, h), p| (l.min(*p), h.max(*p)),
@@ -41,9 +46,8 @@ fn frame(pos: &[Vec3], size: u32) -> Camera {
     let fov = 30f32.to_radians();
     let intrinsics = Intrinsics::from_fov_y(fov, size, size);
     let mut dist = (hi - lo).length().max(1e-6) / (fov * 0.5).tan() * 0.6;
-    let look = |target: Vec3, dist: f32| {
-        Camera::look_at(intrinsics, target + dist * view, target, Vec3::Z)
-    };
+    let look =
+        |target: Vec3, dist: f32| Camera::look_at(intrinsics, target + dist * view, target, up);
     for _ in 0..3 {
         let cam = look(target, dist);
         let (mut u0, mut u1, mut v0, mut v1) = (f32::MAX, f32::MIN, f32::MAX, f32::MIN);
@@ -54,7 +58,7 @@ fn frame(pos: &[Vec3], size: u32) -> Camera {
         }
         let half = size as f32 * 0.5;
         let fwd = -view;
-        let right = fwd.cross(Vec3::Z).normalize();
+        let right = fwd.cross(up).normalize();
         let down = fwd.cross(right);
         let world_per_px = dist / intrinsics.fx;
         target +=

@@ -1,0 +1,111 @@
+//! The textured proxy: the fitted body, subdivided and painted from the photo
+//! ([`crate::texture`]), in the body model's own frame (SMAL: x forward, y left, z up,
+//! no global transform) — the stand-in for an image-to-3D asset, handed to the normal
+//! pipeline (views → fit → avatar) like any imported mesh.
+//!
+//! With `canonical`, the proxy is re-posed to the neutral standing pose (θ = 0, β and
+//! offsets kept) before it is handed on, so an avatar made from a sitting or lying
+//! photo starts its animations from a clean rest pose (the paper's optional input
+//! normalisation). Colours travel with the vertices, so the re-posed body keeps the
+//! texture painted in the photo's pose.
+
+use glam::{Affine3A, Quat, Vec3};
+use image::{GrayImage, RgbaImage};
+use smalpets_core::camera::Camera;
+use smalpets_smal::{BodyModel, BodyParams, Lbs};
+
+use crate::PhotoError;
+use crate::silhouette_fit::BodyFit;
+use crate::subdivide::Subdivision;
+use crate::texture::{VertexTexture, paint};
+
+/// The proxy mesh and where the photo camera sees it from.
+#[derive(Debug, Clone)]
+pub struct Proxy {
+    /// Vertices in the body model's frame, flat `V × 3`.
+    pub verts: Vec<f32>,
+    pub faces: Vec<[u32; 3]>,
+    /// Linear RGBA per vertex.
+    pub colours: Vec<[f32; 4]>,
+    /// The body's global transform of the fit: photo camera space from the proxy's
+    /// frame (exact for the fitted pose; for a canonical proxy, the frame it stands in).
+    pub camera_from_proxy: Affine3A,
+    pub texture: VertexTexture,
+}
+
+/// The body's global transform: x ↦ s·R·x + t.
+pub fn global_transform(p: &BodyParams) -> Affine3A {
+    Affine3A::from_scale_rotation_translation(
+        Vec3::splat(p.scale),
+        Quat::from_scaled_axis(Vec3::from(p.global_orient)),
+        Vec3::from(p.transl),
+    )
+}
+
+/// Builds the proxy of `fit` (seen by `camera` in `photo`, foreground `mask`), with
+/// `levels` rounds of subdivision.
+pub fn build_proxy(
+    model: &BodyModel,
+    fit: &BodyFit,
+    camera: &Camera,
+    photo: &RgbaImage,
+    mask: &GrayImage,
+    canonical: bool,
+    levels: usize,
+) -> Result<Proxy, PhotoError> {
+    let sub = Subdivision::new(&model.faces, model.num_verts(), levels);
+    let posed = sub.apply(&fit.verts, 3);
+    let sym = model.sym_idx.as_deref().map(|s| sub.symmetry(s));
+    let texture = paint(&posed, &sub.faces, sym.as_deref(), camera, photo, mask);
+    let local = BodyParams {
+        global_orient: [0.0; 3],
+        transl: [0.0; 3],
+        scale: 1.0,
+        pose: if canonical {
+            vec![0.0; fit.params.pose.len()]
+        } else {
+            fit.params.pose.clone()
+        },
+        ..fit.params.clone()
+    };
+    let verts = sub.apply(&Lbs::new().forward(model, &local)?.verts, 3);
+    Ok(Proxy {
+        verts,
+        faces: sub.faces,
+        colours: texture
+            .colours
+            .iter()
+            .map(|c| [c[0], c[1], c[2], 1.0])
+            .collect(),
+        camera_from_proxy: global_transform(&fit.params),
+        texture,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use smalpets_smal::Lbs;
+
+    #[test]
+    fn the_global_transform_is_the_one_lbs_applies() {
+        let model = smalpets_smal::quadruped::builtin();
+        let p = BodyParams {
+            global_orient: [0.3, -1.2, 0.4],
+            transl: [0.5, -0.2, 3.0],
+            scale: 1.3,
+            ..BodyParams::zeros(model)
+        };
+        let posed = Lbs::new().forward(model, &p).unwrap().verts.clone();
+        let rest = Lbs::new()
+            .forward(model, &BodyParams::zeros(model))
+            .unwrap()
+            .verts
+            .clone();
+        let m = global_transform(&p);
+        for i in [0, 100, 2000] {
+            let a = m.transform_point3(Vec3::from_slice(&rest[3 * i..3 * i + 3]));
+            assert!((a - Vec3::from_slice(&posed[3 * i..3 * i + 3])).length() < 1e-4);
+        }
+    }
+}

@@ -1,1 +1,0 @@
-//! Foreground segmentation without trained weights (GrabCut-style).

@@ -1,0 +1,222 @@
+//! The pet's foreground in a photo, without trained weights. In order of trust: the
+//! photo's own alpha channel, a mask the user gives, else automatic segmentation:
+//! GrabCut (`grabcut`, on a Boykov–Kolmogorov min cut in `maxflow`) at a reduced
+//! resolution, seeded by the user's rectangle or, without one, by a saliency map built on
+//! the boundary prior (`prior`); then one component kept and its holes filled
+//! (`components`), and the mask brought back to full size with its outline re-cut at
+//! full resolution (`refine`).
+//!
+//! Start from [`foreground`].
+
+mod color;
+mod components;
+mod frame;
+mod gmm;
+mod grabcut;
+mod maxflow;
+mod prior;
+mod refine;
+
+use std::path::Path;
+use std::str::FromStr;
+
+use image::{GrayImage, Luma, RgbaImage, imageops};
+
+use crate::PhotoError;
+use grabcut::Grid;
+
+/// Photos with a side shorter than this are refused: too few pixels to see an animal in.
+pub const MIN_SIDE: u32 = 32;
+/// Long side of the working grid of the automatic segmentation.
+const WORK_SIDE: u32 = 200;
+/// GrabCut rounds (the labelling usually settles in 3 to 5).
+const ROUNDS: usize = 8;
+
+/// An axis-aligned rectangle in photo pixels, parsed from `x,y,w,h`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Rect {
+    pub x: u32,
+    pub y: u32,
+    pub w: u32,
+    pub h: u32,
+}
+
+impl FromStr for Rect {
+    type Err = PhotoError;
+
+    fn from_str(s: &str) -> Result<Self, PhotoError> {
+        let bad = || PhotoError::RectSyntax {
+            text: s.to_string(),
+        };
+        let v: Vec<u32> = s
+            .split(',')
+            .map(|t| t.trim().parse::<u32>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| bad())?;
+        match v[..] {
+            [x, y, w, h] if w > 0 && h > 0 => Ok(Rect { x, y, w, h }),
+            _ => Err(bad()),
+        }
+    }
+}
+
+/// Where a foreground mask came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ForegroundMethod {
+    /// The photo's alpha channel.
+    Alpha,
+    /// The mask the user gave.
+    GivenMask,
+    /// Automatic segmentation, seeded by the user's rectangle (`rect`) or by saliency.
+    Auto { rect: bool },
+}
+
+/// The animal's mask at the photo's size: 255 on the animal, 0 elsewhere.
+#[derive(Clone, Debug)]
+pub struct Foreground {
+    pub mask: GrayImage,
+    pub method: ForegroundMethod,
+}
+
+/// The foreground of `photo` (read from `source`, named in errors): its alpha channel when
+/// it has a real one (some pixel more transparent than opaque: a merely translucent
+/// photo would give an all-foreground mask), else `given_mask` (which must have the
+/// photo's size), else automatic segmentation seeded by `rect` or by saliency. Masks are
+/// binarised at 128.
+pub fn foreground(
+    photo: &RgbaImage,
+    given_mask: Option<&GrayImage>,
+    rect: Option<Rect>,
+    source: &Path,
+) -> Result<Foreground, PhotoError> {
+    let (w, h) = photo.dimensions();
+    if w < MIN_SIDE || h < MIN_SIDE {
+        return Err(PhotoError::TooSmall {
+            path: source.to_path_buf(),
+            w,
+            h,
+        });
+    }
+    let (mask, method) = if photo.pixels().any(|p| p[3] < 128) {
+        let m = GrayImage::from_fn(w, h, |x, y| binary(photo.get_pixel(x, y)[3]));
+        (m, ForegroundMethod::Alpha)
+    } else if let Some(m) = given_mask {
+        if m.dimensions() != (w, h) {
+            return Err(PhotoError::MaskSize {
+                path: source.to_path_buf(),
+                mask: m.dimensions(),
+                photo: (w, h),
+            });
+        }
+        let m = GrayImage::from_fn(w, h, |x, y| binary(m.get_pixel(x, y)[0]));
+        (m, ForegroundMethod::GivenMask)
+    } else {
+        (
+            auto(photo, rect, source)?,
+            ForegroundMethod::Auto {
+                rect: rect.is_some(),
+            },
+        )
+    };
+    if mask.pixels().all(|p| p[0] == 0) {
+        return Err(PhotoError::NoForeground {
+            path: source.to_path_buf(),
+            how: method.describe(),
+        });
+    }
+    Ok(Foreground { mask, method })
+}
+
+impl ForegroundMethod {
+    /// Why a mask from this source is empty, as the end of an error sentence.
+    fn describe(self) -> &'static str {
+        match self {
+            ForegroundMethod::Alpha => {
+                "its alpha channel is fully transparent, so there is no foreground"
+            }
+            ForegroundMethod::GivenMask => {
+                "the given mask is empty (no value reaches 128), so there is no foreground"
+            }
+            ForegroundMethod::Auto { rect: true } => {
+                "automatic segmentation found no foreground inside the rectangle; pass --mask"
+            }
+            ForegroundMethod::Auto { rect: false } => {
+                "automatic segmentation found no foreground; pass --rect around the animal, or --mask"
+            }
+        }
+    }
+}
+
+fn binary(v: u8) -> Luma<u8> {
+    Luma([if v >= 128 { 255 } else { 0 }])
+}
+
+/// Automatic segmentation at working resolution, brought back to the photo's size.
+fn auto(photo: &RgbaImage, rect: Option<Rect>, source: &Path) -> Result<GrayImage, PhotoError> {
+    let (w, h) = photo.dimensions();
+    if let Some(r) = rect
+        && (r.x.saturating_add(r.w) > w || r.y.saturating_add(r.h) > h)
+    {
+        return Err(PhotoError::RectOutside {
+            path: source.to_path_buf(),
+            rect: r,
+            w,
+            h,
+        });
+    }
+    let scale = (WORK_SIDE as f32 / w.max(h) as f32).min(1.0);
+    let (gw, gh) = (
+        (w as f32 * scale).round() as u32,
+        (h as f32 * scale).round() as u32,
+    );
+    let small = imageops::resize(photo, gw, gh, imageops::FilterType::Triangle);
+    let grid = Grid {
+        w: gw as usize,
+        h: gh as usize,
+        lab: color::lab_pixels(small.pixels()),
+    };
+    // Segment inside any uniform frame; the frame is background.
+    let (fx0, fy0, fx1, fy1) = frame::interior(&grid);
+    let inner = Grid {
+        w: fx1 - fx0,
+        h: fy1 - fy0,
+        lab: (fy0..fy1)
+            .flat_map(|y| grid.lab[y * grid.w + fx0..y * grid.w + fx1].iter().copied())
+            .collect(),
+    };
+    let start = match rect {
+        Some(r) => {
+            let (x0, y0) = (
+                r.x as f32 * scale - fx0 as f32,
+                r.y as f32 * scale - fy0 as f32,
+            );
+            prior::from_rect(
+                &inner,
+                (x0, y0, x0 + r.w as f32 * scale, y0 + r.h as f32 * scale),
+            )
+        }
+        None => prior::from_saliency(&inner),
+    };
+    let cut = grabcut::grabcut(&inner, &start, ROUNDS);
+    let mut fg = vec![false; grid.w * grid.h];
+    for (p, &f) in cut.fg.iter().enumerate() {
+        fg[(fy0 + p / inner.w) * grid.w + fx0 + p % inner.w] = f;
+    }
+    if components::several_animals(&fg, grid.w, grid.h) {
+        return Err(PhotoError::SeveralAnimals {
+            path: source.to_path_buf(),
+        });
+    }
+    let fg = components::largest_filled(&fg, grid.w, grid.h);
+    let mut mask = refine::upsample(&fg, grid.w, grid.h, w, h);
+    if let Some(models) = &cut.models {
+        let radius = (1.0 / scale).ceil() as usize + 1;
+        refine::refine(
+            &mut mask,
+            &color::lab_pixels(photo.pixels()),
+            models,
+            radius,
+        );
+    }
+    Ok(mask)
+}

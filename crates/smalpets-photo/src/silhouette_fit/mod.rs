@@ -1,0 +1,459 @@
+//! The body fit to one photo: SMAL's global orientation, position, shape β and pose θ
+//! (and, last, small per-vertex offsets) optimised so that the body's silhouette, seen
+//! through the guessed photo camera ([`crate::camera`]), matches the foreground mask.
+//!
+//! - [`hypotheses`]: the starting headings and the placement of each;
+//! - [`render`]: the differentiable silhouette (face-bound splats through the rasterizer);
+//! - [`loss`]: blurred soft IoU and its gradient.
+//!
+//! Schedule: a short coarse fit (64 px, global orientation, position and β) from every
+//! heading in every starting pose; the best by IoU is refined at 128 px with θ free (pose prior, or an L2 pull
+//! to the rest pose when the model has none); then offsets close the last gap between
+//! the body's outline and the mask's, held smooth by a Laplacian term — they are what
+//! lets the body-topology proxy reach the photo's silhouette where the SMAL shape space
+//! cannot (fur, a collar, a cartoon's proportions). Optional 2D keypoints
+//! ([`crate::keypoints`]) add a reprojection term on the joints throughout.
+//!
+//! World space is the photo camera's space (OpenCV axes), so the posed body comes out
+//! where the photo saw it; the body's scale stays 1 and its depth absorbs size.
+
+pub mod hypotheses;
+pub mod loss;
+pub mod render;
+
+use glam::Vec3;
+use image::GrayImage;
+use smalpets_core::adam::{Adam, AdamConfig};
+use smalpets_core::camera::Camera;
+use smalpets_smal::losses::{LaplacianLoss, PosePriorLoss, ShapePriorLoss, offsets_l2};
+use smalpets_smal::{BodyModel, BodyParams, Lbs, ParamGrads};
+
+use crate::PhotoError;
+use crate::camera::at_resolution;
+use crate::keypoints::Keypoint;
+use loss::{blur, hard_iou, soft_iou_loss};
+use render::SoftSilhouette;
+
+/// Iteration counts and resolutions of the fit.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct FitSchedule {
+    /// Longer image side of the coarse (per-heading) phase, pixels.
+    pub coarse_size: u32,
+    /// Longer image side of the refinement phases.
+    pub fine_size: u32,
+    pub coarse_iters: usize,
+    pub fine_iters: usize,
+    pub offset_iters: usize,
+    /// Starting headings, degrees (see [`hypotheses::HEADINGS_DEG`]).
+    pub headings_deg: Vec<f32>,
+    /// Starting poses (see [`hypotheses::START_POSES`]), each tried at every heading.
+    pub poses: Vec<String>,
+}
+
+impl Default for FitSchedule {
+    fn default() -> Self {
+        Self {
+            coarse_size: 64,
+            fine_size: 128,
+            coarse_iters: 60,
+            fine_iters: 150,
+            offset_iters: 80,
+            headings_deg: hypotheses::HEADINGS_DEG.to_vec(),
+            poses: hypotheses::START_POSES.map(String::from).to_vec(),
+        }
+    }
+}
+
+impl FitSchedule {
+    /// The schedule that goes with a fit preset: `fast` shortens every phase, `paper`
+    /// lengthens them (the photo fit is seconds either way; the avatar fit dominates).
+    pub fn for_preset(preset: smalpets_fit::options::Preset) -> Self {
+        use smalpets_fit::options::Preset;
+        let (coarse_iters, fine_iters, offset_iters) = match preset {
+            Preset::Fast => (30, 100, 60),
+            Preset::Default => (60, 150, 80),
+            Preset::Paper => (80, 250, 120),
+        };
+        Self {
+            coarse_iters,
+            fine_iters,
+            offset_iters,
+            ..Self::default()
+        }
+    }
+}
+
+/// How one starting heading scored after its coarse fit.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct HypothesisScore {
+    pub heading_deg: f32,
+    pub pose: String,
+    pub iou: f32,
+}
+
+/// The fitted body.
+#[derive(Debug, Clone)]
+pub struct BodyFit {
+    pub params: BodyParams,
+    /// Posed vertices in camera space, flat `V × 3`.
+    pub verts: Vec<f32>,
+    /// The heading and pose the winning hypothesis started from.
+    pub heading_deg: f32,
+    pub start_pose: String,
+    /// Silhouette IoU (coverage ≥ ½ against mask ≥ ½) at the fine resolution.
+    pub iou: f32,
+    pub hypotheses: Vec<HypothesisScore>,
+}
+
+/// Weights of the prior terms against 1 − IoU (which is O(0.1) near a fit).
+const W_SHAPE: f32 = 2e-3;
+const W_POSE_L2: f32 = 2e-2;
+const W_POSE_PRIOR: f32 = 1e-3;
+/// The root joint duplicates the global orientation: hold it at zero.
+const W_ROOT: f32 = 1.0;
+const W_KEYPOINTS: f32 = 0.5;
+const W_OFFSET_LAPLACIAN: f32 = 2000.0;
+const W_OFFSET_L2: f32 = 0.02;
+
+/// The mask at a working resolution, with its camera.
+struct Target {
+    camera: Camera,
+    mask: Vec<f32>,
+    /// Keypoints in this resolution's pixels.
+    keypoints: Vec<Keypoint>,
+}
+
+impl Target {
+    fn new(photo: &Camera, mask: &GrayImage, keypoints: &[Keypoint], long_side: u32) -> Self {
+        let camera = at_resolution(photo, long_side);
+        let (w, h) = (camera.width(), camera.height());
+        let small = image::imageops::resize(mask, w, h, image::imageops::FilterType::Triangle);
+        let s = w as f32 / photo.width() as f32;
+        Self {
+            camera,
+            mask: small.pixels().map(|p| p[0] as f32 / 255.0).collect(),
+            keypoints: keypoints
+                .iter()
+                .map(|k| Keypoint {
+                    xy: k.xy.map(|c| c * s),
+                    ..*k
+                })
+                .collect(),
+        }
+    }
+
+    fn size(&self) -> (usize, usize) {
+        (self.camera.width() as usize, self.camera.height() as usize)
+    }
+}
+
+/// Learning rates of one phase (0 freezes a group).
+#[derive(Debug, Clone, Copy)]
+struct Rates {
+    orient: f32,
+    transl: f32,
+    betas: f32,
+    pose: f32,
+    offsets: f32,
+}
+
+/// The optimisation state of one body.
+struct Fitter<'m> {
+    model: &'m BodyModel,
+    params: BodyParams,
+    lbs: Lbs,
+    sil: SoftSilhouette,
+    shape_prior: Option<ShapePriorLoss>,
+    pose_prior: Option<PosePriorLoss>,
+    laplacian: LaplacianLoss,
+    grads: ParamGrads,
+    /// The starting θ, which the pose term pulls towards.
+    pose_target: Vec<f32>,
+    verts: Vec<f32>,
+    v_verts: Vec<f32>,
+    bufs: [Vec<f32>; 5],
+}
+
+impl<'m> Fitter<'m> {
+    fn new(
+        model: &'m BodyModel,
+        params: BodyParams,
+        family: Option<&str>,
+    ) -> Result<Self, PhotoError> {
+        let shape_prior = match family.and_then(|f| model.family(f)) {
+            Some(f) => Some(ShapePriorLoss::new(f, model.num_betas())?),
+            None => None,
+        };
+        let pose_prior = match &model.pose_prior {
+            Some(p) => Some(PosePriorLoss::new(p, model.num_joints())?),
+            None => None,
+        };
+        Ok(Self {
+            model,
+            pose_target: params.pose.clone(),
+            params,
+            lbs: Lbs::new(),
+            sil: SoftSilhouette::default(),
+            shape_prior,
+            pose_prior,
+            laplacian: LaplacianLoss::new(&model.faces, model.num_verts()),
+            grads: ParamGrads::default(),
+            verts: Vec::new(),
+            v_verts: Vec::new(),
+            bufs: Default::default(),
+        })
+    }
+
+    fn adam(&self, r: Rates) -> Adam {
+        let p = &self.params;
+        Adam::new(
+            AdamConfig {
+                eps: 1e-8,
+                ..Default::default()
+            },
+            &[
+                (r.orient, 3),
+                (r.transl, 3),
+                (r.betas, p.betas.len()),
+                (r.pose, p.pose.len()),
+                (r.offsets, 3 * self.model.num_verts()),
+            ],
+        )
+    }
+
+    /// Runs `iters` steps on `target`, blurring from `sigma.0` to `sigma.1` pixels.
+    fn run(
+        &mut self,
+        target: &Target,
+        iters: usize,
+        sigma: (f32, f32),
+        rates: Rates,
+    ) -> Result<(), PhotoError> {
+        let mut adam = self.adam(rates);
+        for it in 0..iters {
+            let t = it as f32 / (iters.max(2) - 1) as f32;
+            self.step(target, sigma.0 + (sigma.1 - sigma.0) * t, &mut adam, rates)?;
+        }
+        Ok(())
+    }
+
+    fn step(
+        &mut self,
+        target: &Target,
+        sigma: f32,
+        adam: &mut Adam,
+        rates: Rates,
+    ) -> Result<f32, PhotoError> {
+        let model = self.model;
+        let (w, h) = target.size();
+        self.verts.clear();
+        self.verts
+            .extend_from_slice(&self.lbs.forward(model, &self.params)?.verts);
+        let alpha = self.sil.render(&model.faces, &self.verts, &target.camera)?;
+        let [a, m, g, ga, tmp] = &mut self.bufs;
+        blur(alpha, w, h, sigma, tmp, a);
+        blur(&target.mask, w, h, sigma, tmp, m);
+        let loss = soft_iou_loss(a, m, g);
+        blur(g, w, h, sigma, tmp, ga);
+        self.v_verts.clear();
+        self.v_verts.resize(self.verts.len(), 0.0);
+        self.sil.backward(
+            &model.faces,
+            &self.verts,
+            &target.camera,
+            ga,
+            &mut self.v_verts,
+        )?;
+        let v_joints = keypoint_grads(&self.lbs.posed().joints, target);
+        self.lbs
+            .backward(model, &self.v_verts, v_joints.as_deref(), &mut self.grads);
+        self.add_priors(rates.offsets > 0.0);
+        let p = &mut self.params;
+        let offsets = p
+            .offsets
+            .get_or_insert_with(|| vec![0.0; 3 * model.num_verts()]);
+        let gr = &self.grads;
+        adam.step(
+            &mut [
+                &mut p.global_orient,
+                &mut p.transl,
+                &mut p.betas,
+                &mut p.pose,
+                offsets,
+            ],
+            &[
+                &gr.global_orient,
+                &gr.transl,
+                &gr.betas,
+                &gr.pose,
+                &gr.offsets,
+            ],
+        );
+        Ok(loss)
+    }
+
+    /// Adds the prior terms' gradients into `self.grads`.
+    fn add_priors(&mut self, offsets: bool) {
+        let g = &mut self.grads;
+        let p = &self.params;
+        if let Some(prior) = &self.shape_prior {
+            let mut gb = vec![0.0; g.betas.len()];
+            prior.eval(&p.betas, Some(&mut gb));
+            axpy(W_SHAPE, &gb, &mut g.betas);
+        }
+        match &self.pose_prior {
+            Some(prior) => {
+                let mut gp = vec![0.0; g.pose.len()];
+                prior.eval(&p.pose, Some(&mut gp));
+                axpy(W_POSE_PRIOR, &gp, &mut g.pose);
+            }
+            None => {
+                for ((gi, th), t) in g.pose.iter_mut().zip(&p.pose).zip(&self.pose_target) {
+                    *gi += 2.0 * W_POSE_L2 * (th - t);
+                }
+            }
+        }
+        for ((gi, th), t) in g.pose[..3].iter_mut().zip(&p.pose).zip(&self.pose_target) {
+            *gi += 2.0 * W_ROOT * (th - t);
+        }
+        if offsets && let Some(d) = &p.offsets {
+            let mut gd = vec![0.0; d.len()];
+            self.laplacian.eval(d, Some(&mut gd));
+            axpy(W_OFFSET_LAPLACIAN, &gd, &mut g.offsets);
+            gd.iter_mut().for_each(|x| *x = 0.0);
+            offsets_l2(d, Some(&mut gd));
+            axpy(W_OFFSET_L2, &gd, &mut g.offsets);
+        } else {
+            g.offsets.iter_mut().for_each(|x| *x = 0.0);
+        }
+    }
+
+    /// Hard IoU of the current body against the target.
+    fn iou(&mut self, target: &Target) -> Result<f32, PhotoError> {
+        let verts = self.lbs.forward(self.model, &self.params)?.verts.clone();
+        let alpha = self.sil.render(&self.model.faces, &verts, &target.camera)?;
+        Ok(hard_iou(alpha, &target.mask))
+    }
+}
+
+fn axpy(a: f32, x: &[f32], y: &mut [f32]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
+    }
+}
+
+/// ∂/∂(posed joints) of the keypoint term W·mean ‖π(J_k) − x_k‖² / diag², or None
+/// without keypoints.
+fn keypoint_grads(joints: &[f32], target: &Target) -> Option<Vec<f32>> {
+    if target.keypoints.is_empty() {
+        return None;
+    }
+    let k = &target.camera.intrinsics;
+    let diag2 = (k.width * k.width + k.height * k.height) as f32;
+    let scale = W_KEYPOINTS / (target.keypoints.len() as f32 * diag2);
+    let mut g = vec![0.0; joints.len()];
+    for kp in &target.keypoints {
+        let j = kp.joint;
+        let p = Vec3::from_slice(&joints[3 * j..3 * j + 3]);
+        if p.z < 1e-3 {
+            continue;
+        }
+        let (u, v) = (k.fx * p.x / p.z + k.cx, k.fy * p.y / p.z + k.cy);
+        let (du, dv) = (2.0 * scale * (u - kp.xy[0]), 2.0 * scale * (v - kp.xy[1]));
+        g[3 * j] += du * k.fx / p.z;
+        g[3 * j + 1] += dv * k.fy / p.z;
+        g[3 * j + 2] -= (du * k.fx * p.x + dv * k.fy * p.y) / (p.z * p.z);
+    }
+    Some(g)
+}
+
+/// Fits `model` to `mask` (the photo's foreground, photo-sized) seen by `photo`.
+/// `family` names the shape prior and the starting β (its mean).
+pub fn fit_body(
+    model: &BodyModel,
+    photo: &Camera,
+    mask: &GrayImage,
+    family: Option<&str>,
+    keypoints: &[Keypoint],
+    schedule: &FitSchedule,
+) -> Result<BodyFit, PhotoError> {
+    let coarse = Target::new(photo, mask, keypoints, schedule.coarse_size);
+    let fine = Target::new(photo, mask, keypoints, schedule.fine_size);
+    let (w, _) = coarse.size();
+    let bbox = hypotheses::mask_bbox(&coarse.mask, w).unwrap_or((0.0, 0.0, w as f32, w as f32));
+    let mut start = BodyParams::zeros(model);
+    if let Some(f) = family.and_then(|f| model.family(f)) {
+        let n = f.mean.len().min(start.betas.len());
+        start.betas[..n].copy_from_slice(&f.mean[..n]);
+    }
+
+    let mut best: Option<(HypothesisScore, BodyParams)> = None;
+    let mut scores = Vec::new();
+    for pose_name in &schedule.poses {
+        let Some(pose) = hypotheses::start_pose(model, pose_name) else {
+            continue;
+        };
+        let posed = BodyParams {
+            pose,
+            ..start.clone()
+        };
+        let rest = Lbs::new().forward(model, &posed)?.verts.clone();
+        for &heading in &schedule.headings_deg {
+            let rot = hypotheses::orientation(heading);
+            let transl = hypotheses::placement(&rest, rot, &coarse.camera, bbox);
+            let params = BodyParams {
+                global_orient: hypotheses::axis_angle(rot),
+                transl: transl.to_array(),
+                ..posed.clone()
+            };
+            let depth = transl.z.abs().max(1e-3);
+            let mut f = Fitter::new(model, params, family)?;
+            let rates = Rates {
+                orient: 0.02,
+                transl: 0.008 * depth,
+                betas: 0.05,
+                pose: 0.0,
+                offsets: 0.0,
+            };
+            f.run(&coarse, schedule.coarse_iters, (2.0, 0.7), rates)?;
+            let score = HypothesisScore {
+                heading_deg: heading,
+                pose: pose_name.clone(),
+                iou: f.iou(&coarse)?,
+            };
+            scores.push(score.clone());
+            if best.as_ref().is_none_or(|b| score.iou > b.0.iou) {
+                best = Some((score, f.params));
+            }
+        }
+    }
+    let (winner, params) = best.ok_or(PhotoError::NoHypothesis)?;
+    let depth = params.transl[2].abs().max(1e-3);
+    let mut f = Fitter::new(model, params, family)?;
+    let fine_rates = Rates {
+        orient: 0.01,
+        transl: 0.004 * depth,
+        betas: 0.04,
+        pose: 0.02,
+        offsets: 0.0,
+    };
+    f.run(&fine, schedule.fine_iters, (1.0, 0.3), fine_rates)?;
+    let offset_rates = Rates {
+        orient: 0.002,
+        transl: 0.001 * depth,
+        betas: 0.0,
+        pose: 0.005,
+        offsets: 1e-3,
+    };
+    f.run(&fine, schedule.offset_iters, (0.7, 0.3), offset_rates)?;
+    let iou = f.iou(&fine)?;
+    let verts = f.lbs.forward(model, &f.params)?.verts.clone();
+    Ok(BodyFit {
+        params: f.params,
+        verts,
+        heading_deg: winner.heading_deg,
+        start_pose: winner.pose,
+        iou,
+        hypotheses: scores,
+    })
+}

@@ -1,0 +1,144 @@
+//! The animation quality guard: over a motion, how far the skinned Gaussians drift from
+//! the posed body surface and how much their scales stretch, worst case per motion.
+//!
+//! Face-based skinning carries a Gaussian with the average of its K nearest faces, so
+//! where those faces part ways (a bending knee, the fold of a sitting haunch) it can be
+//! pulled off the surface it sat on, and a stretched face sum grows it. Both are
+//! measured against the rest pose: the offset is the change of a Gaussian's distance to
+//! the nearest point of the body mesh (posed vs rest), in body lengths (the rest mesh's
+//! largest bounding-box side); the stretch is the factor `max(s, 1/s)` its scales were
+//! multiplied by. [`MAX_OFFSET`] and [`MAX_STRETCH`] bound the worst Gaussian of any
+//! frame, [`MAX_STRETCH_P99`] the 99th percentile: a few Gaussians on the most stretched
+//! faces (between a raised leg and the chest) may grow, the coat as a whole may not.
+
+use smalpets_fit::mesh_distance::MeshDistance;
+
+use crate::drive::Driver;
+use crate::error::RigError;
+use crate::motion::Motion;
+use glam::Vec3;
+
+/// Largest allowed change of a Gaussian's distance to the body surface, in body
+/// lengths. 2% of the body length is about a fifth of a leg's thickness on the built-in
+/// dog: more would show as splats floating off a folded joint. (Measured on the
+/// library: at most 0.3%.)
+pub const MAX_OFFSET: f32 = 0.02;
+/// Largest allowed scale factor of any one Gaussian (either way). LBS stretches the
+/// faces where a limb meets the body: the library's deepest poses (a paw raised to
+/// shake, the legs folded to lie down) grow a handful of Gaussians there by 2–3×
+/// (give_paw on the fast-fitted demo dog: 3.0, on a surface-sampled dog: 2.5). 3.5× is
+/// the bound: beyond it a splat becomes a visible blob.
+pub const MAX_STRETCH: f32 = 3.5;
+/// Largest allowed 99th percentile of the scale factor over all Gaussians and frames:
+/// the coat as a whole keeps its grain. Measured on the library (built-in dog): 1.02
+/// (wag_tail) to 1.41 (lie_down, whose folded legs squeeze and stretch the haunches).
+pub const MAX_STRETCH_P99: f32 = 1.5;
+
+/// The worst cases of one motion.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotionQuality {
+    pub motion: String,
+    pub frames: usize,
+    /// Worst change of distance to the surface, body lengths, and its frame.
+    pub worst_offset: f32,
+    pub worst_offset_frame: usize,
+    /// 99th percentile of the change of distance over all sampled Gaussians and frames.
+    pub offset_p99: f32,
+    /// Worst scale factor (≥ 1) and its frame.
+    pub worst_stretch: f32,
+    pub worst_stretch_frame: usize,
+    /// 99th percentile of the scale factor over all Gaussians and frames.
+    pub stretch_p99: f32,
+}
+
+impl MotionQuality {
+    /// Whether the motion stays within [`MAX_OFFSET`], [`MAX_STRETCH`] and
+    /// [`MAX_STRETCH_P99`].
+    pub fn passes(&self) -> bool {
+        self.worst_offset <= MAX_OFFSET
+            && self.worst_stretch <= MAX_STRETCH
+            && self.stretch_p99 <= MAX_STRETCH_P99
+    }
+}
+
+/// Measures `motion` played at `fps` on the driver's avatar, over at most `max_frames`
+/// frames (evenly spread over one play) and at most `max_gaussians` Gaussians (evenly
+/// strided) for the surface distance; the stretch is measured on every Gaussian.
+pub fn measure(
+    driver: &mut Driver<'_>,
+    motion: &Motion,
+    fps: f32,
+    max_frames: usize,
+    max_gaussians: usize,
+) -> Result<MotionQuality, RigError> {
+    let avatar = driver.avatar();
+    let base = avatar.params.clone();
+    let faces = avatar.faces.clone();
+    let rest = avatar.gaussians.clone();
+    let all = motion.frames(driver.model(), &base, fps);
+    let step = all.len().div_ceil(max_frames.max(1)).max(1);
+    let stride = rest.len().div_ceil(max_gaussians.max(1)).max(1);
+    let sample: Vec<usize> = (0..rest.len()).step_by(stride).collect();
+    let point =
+        |g: &smalpets_splat::Gaussians, i: usize| Vec3::from_slice(&g.means[3 * i..3 * i + 3]);
+    let (lo, hi) = avatar.rest_verts.chunks_exact(3).fold(
+        (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+        |(l, h), p| (l.min(Vec3::from_slice(p)), h.max(Vec3::from_slice(p))),
+    );
+    let body = (hi - lo).max_element().max(1e-6);
+    let rest_mesh = MeshDistance::new(&avatar.rest_verts, &faces);
+    let d0: Vec<f32> = sample
+        .iter()
+        .map(|&i| rest_mesh.closest(point(&rest, i)).distance)
+        .collect();
+    let mut q = MotionQuality {
+        motion: motion.name().to_string(),
+        frames: 0,
+        worst_offset: 0.0,
+        worst_offset_frame: 0,
+        offset_p99: 0.0,
+        worst_stretch: 1.0,
+        worst_stretch_frame: 0,
+        stretch_p99: 1.0,
+    };
+    let mut offsets = Vec::new();
+    let mut stretches = Vec::new();
+    for (f, params) in all.iter().enumerate().step_by(step) {
+        let g = driver.pose(params)?;
+        for (a, b) in g.log_scales.iter().zip(&rest.log_scales).step_by(3) {
+            let s = (a - b).abs().exp();
+            if s.is_nan() || s > q.worst_stretch {
+                q.worst_stretch = if s.is_finite() { s } else { f32::INFINITY };
+                q.worst_stretch_frame = f;
+            }
+            stretches.push(s);
+        }
+        let g = g.clone();
+        let mesh = MeshDistance::new(driver.verts(), &faces);
+        for (k, &i) in sample.iter().enumerate() {
+            let p = point(&g, i);
+            let off = if p.is_finite() {
+                (mesh.closest(p).distance - d0[k]).abs() / body
+            } else {
+                f32::INFINITY
+            };
+            if off.is_nan() || off > q.worst_offset {
+                q.worst_offset = off;
+                q.worst_offset_frame = f;
+            }
+            offsets.push(off);
+        }
+        q.frames += 1;
+    }
+    q.offset_p99 = p99(&mut offsets, 0.0);
+    q.stretch_p99 = p99(&mut stretches, 1.0);
+    Ok(q)
+}
+
+/// The 99th percentile (`empty` for no values; NaN sorts last).
+fn p99(v: &mut [f32], empty: f32) -> f32 {
+    v.sort_by(f32::total_cmp);
+    v.get(((v.len() as f32 * 0.99) as usize).min(v.len().saturating_sub(1)))
+        .copied()
+        .unwrap_or(empty)
+}

@@ -1,0 +1,189 @@
+//! The motion library on the built-in quadruped: every motion plays with finite values,
+//! loops close smoothly, the Gaussians stay on the body (quality guard), and a mesh
+//! sequence of the LBS meshes drives the Gaussians exactly as the parameters do.
+
+use smalpets_rig::drive::{Driver, surface_avatar};
+use smalpets_rig::motion::{self, library};
+use smalpets_rig::quality::{MAX_OFFSET, MAX_STRETCH, MAX_STRETCH_P99, measure};
+use smalpets_rig::sequence::MeshSequence;
+use smalpets_smal::{BodyParams, Lbs, quadruped};
+
+fn dog() -> BodyParams {
+    let m = quadruped::builtin();
+    let mut p = BodyParams::zeros(m);
+    let mean = &m.family("dog").unwrap().mean;
+    p.betas[..mean.len()].copy_from_slice(mean);
+    // A fitted avatar sits anywhere, turned and scaled: motions must follow its axes.
+    p.global_orient = [0.0, 0.0, 0.7];
+    p.transl = [0.3, -0.2, 0.1];
+    p.scale = 1.4;
+    p
+}
+
+/// Largest change of any pose value between consecutive frames (radians).
+fn pose_step(a: &BodyParams, b: &BodyParams) -> f32 {
+    a.pose
+        .iter()
+        .zip(&b.pose)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn every_library_motion_plays_finite_loops_smoothly_and_passes_the_guard() {
+    let m = quadruped::builtin();
+    let base = dog();
+    let avatar = surface_avatar(m, &base, 3000, 7).unwrap();
+    let mut driver = Driver::new(m, &avatar).unwrap();
+    let lib = library();
+    assert_eq!(lib.len(), 10);
+    let mut guard = Vec::new();
+    for mo in &lib {
+        assert!(!mo.description().is_empty(), "{}", mo.name());
+        let fps = 24.0;
+        let frames = mo.frames(m, &base, fps);
+        assert_eq!(frames.len(), mo.frame_count(fps));
+        for (i, f) in frames.iter().enumerate() {
+            f.check(m)
+                .unwrap_or_else(|e| panic!("{} frame {i}: {e}", mo.name()));
+            let g = driver.pose(f).unwrap();
+            assert!(
+                g.means
+                    .iter()
+                    .chain(&g.quats)
+                    .chain(&g.log_scales)
+                    .all(|x| x.is_finite()),
+                "{} frame {i} is not finite",
+                mo.name()
+            );
+        }
+        let steps: Vec<f32> = frames.windows(2).map(|w| pose_step(&w[0], &w[1])).collect();
+        let typical = steps.iter().copied().fold(0.0, f32::max);
+        if mo.looping() {
+            // The step from the last frame back to the first is no bigger than the
+            // clip's own steps (plus float slack): no jump where it repeats.
+            let wrap = pose_step(frames.last().unwrap(), &frames[0]);
+            assert!(
+                wrap <= typical * 1.2 + 1e-4,
+                "{}: loop jumps by {wrap} (steps up to {typical})",
+                mo.name()
+            );
+        }
+        // No spike: a swinging paw may turn ~20° in a frame at 24 fps, a flip would be far
+        // more than 0.5 rad (29°).
+        assert!(
+            typical < 0.5,
+            "{}: a joint turns {typical} rad in one frame",
+            mo.name()
+        );
+        let q = measure(&mut driver, mo, fps, 16, 1500).unwrap();
+        eprintln!("{q:?}");
+        guard.push(q);
+    }
+    for q in guard {
+        assert!(
+            q.passes(),
+            "{}: drift {} (bound {MAX_OFFSET}), stretch {} (bound {MAX_STRETCH}), p99 {} (bound {MAX_STRETCH_P99})",
+            q.motion,
+            q.worst_offset,
+            q.worst_stretch,
+            q.stretch_p99
+        );
+    }
+}
+
+#[test]
+fn motions_move_along_the_avatars_own_axes() {
+    let m = quadruped::builtin();
+    let base = dog();
+    let walk = motion::resolve("walk").unwrap();
+    let frames = walk.frames(m, &base, 24.0);
+    let d =
+        glam::Vec3::from_array(frames.last().unwrap().transl) - glam::Vec3::from_array(base.transl);
+    let fwd =
+        glam::Quat::from_scaled_axis(glam::Vec3::from_array(base.global_orient)) * glam::Vec3::X;
+    assert!(
+        d.dot(fwd) > 0.9 * d.length() && d.length() > 0.05,
+        "walked {d} (forward is {fwd})"
+    );
+}
+
+#[test]
+fn mesh_sequence_of_the_lbs_meshes_drives_like_the_parameters() {
+    let m = quadruped::builtin();
+    let base = dog();
+    let avatar = surface_avatar(m, &base, 800, 3).unwrap();
+    let frames = motion::resolve("trot").unwrap().frames_n(m, &base, 12.0, 4);
+    let dir = tempfile::tempdir().unwrap();
+    let mut lbs = Lbs::new();
+    for (i, f) in frames.iter().enumerate() {
+        let v = lbs.forward(m, f).unwrap().verts.clone();
+        let mut text = String::new();
+        for p in v.chunks(3) {
+            text.push_str(&format!("v {:.9} {:.9} {:.9}\n", p[0], p[1], p[2]));
+        }
+        for t in &m.faces {
+            text.push_str(&format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1));
+        }
+        std::fs::write(dir.path().join(format!("frame_{i:03}.obj")), text).unwrap();
+    }
+    let seq = MeshSequence::read_dir(dir.path(), m.num_verts(), &m.faces).unwrap();
+    assert_eq!(seq.frames.len(), 4);
+    let mut by_params = Driver::new(m, &avatar).unwrap();
+    let mut by_mesh = Driver::new(m, &avatar).unwrap();
+    for (f, v) in frames.iter().zip(&seq.frames) {
+        let a = by_params.pose(f).unwrap().clone();
+        let b = by_mesh.mesh(v).unwrap();
+        let diff = a
+            .means
+            .iter()
+            .zip(&b.means)
+            .chain(a.log_scales.iter().zip(&b.log_scales))
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f32::max);
+        assert!(diff < 1e-5, "mesh drive differs by {diff}");
+    }
+    // A mesh with other topology is refused with the file named.
+    std::fs::write(
+        dir.path().join("zz.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+    )
+    .unwrap();
+    let e = MeshSequence::read_dir(dir.path(), m.num_verts(), &m.faces)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("zz.obj") && e.contains("topology"), "{e}");
+}
+
+#[test]
+fn unknown_motions_and_bad_motion_files_say_why() {
+    let e = motion::resolve("moonwalk").unwrap_err().to_string();
+    assert!(
+        e.contains("moonwalk") && e.contains("walk") && e.contains("gallop"),
+        "{e}"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let bad = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        let e = motion::resolve(p.to_str().unwrap())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(name) && !e.contains('\n'), "{e}");
+        e
+    };
+    assert!(
+        bad(
+            "w.toml",
+            "[[key]]\ntime = 0\npose = { wings = [0, 0, 1] }\n"
+        )
+        .contains("wings")
+    );
+    assert!(bad("g.toml", "[gait]\ncycle = 0\nduty = 0.5\nstride = 10\nfold = 10\nphase = { left_hind = 0, left_front = 0, right_hind = 0, right_front = 0 }\n").contains("cycle"));
+    bad("e.toml", "description = \"nothing\"\n");
+    bad("x.json", "{\"poses\": 3}");
+    let ok = dir.path().join("nod.toml");
+    std::fs::write(&ok, "loop = true\nduration = 1\n[[key]]\ntime = 0\n[[key]]\ntime = 0.5\npose = { head = [0, 20, 0] }\n").unwrap();
+    let mo = motion::resolve(ok.to_str().unwrap()).unwrap();
+    assert_eq!((mo.name(), mo.frame_count(10.0)), ("nod", 10));
+}

@@ -1,0 +1,140 @@
+//! Inputs the fuzzer found (fuzz/README.md), kept as they were found: each must give an
+//! error that names the file, never a panic.
+
+use std::path::Path;
+
+fn data(name: &str) -> Vec<u8> {
+    std::fs::read(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/fuzz")
+            .join(name),
+    )
+    .unwrap()
+}
+
+/// A GLB whose rotation channel's output accessor is VEC3 (the `gltf` crate's reader
+/// debug-asserted VEC4, and read garbage in release builds).
+#[test]
+fn gltf_rotation_of_the_wrong_type_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("a.glb");
+    std::fs::write(&p, data("vec3-rotation.glb")).unwrap();
+    let e = smalpets_views::load_asset(&p, &Default::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("a.glb") && e.contains("animation values"), "{e}");
+}
+
+/// A glTF whose POSITION attribute names a missing accessor: `gltf-json`'s validation
+/// indexed it and panicked.
+#[test]
+fn gltf_position_of_a_missing_accessor_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("a.gltf");
+    std::fs::write(&p, data("missing-position.gltf")).unwrap();
+    let e = smalpets_views::load_asset(&p, &Default::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("a.gltf") && e.contains("POSITION"), "{e}");
+}
+
+/// A GLB whose header declares a total length of 0: `gltf` subtracted the header size
+/// unchecked.
+#[test]
+fn glb_shorter_than_its_header_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("a.glb");
+    std::fs::write(&p, data("zero-length.glb")).unwrap();
+    let e = smalpets_views::load_asset(&p, &Default::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("a.glb") && e.contains("GLB header"), "{e}");
+}
+
+/// A GLB animation channel with an unknown target path: `gltf`'s `Target::property`
+/// unwrapped it.
+#[test]
+fn gltf_unknown_animation_path_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("a.glb");
+    std::fs::write(&p, data("unknown-path.glb")).unwrap();
+    let e = smalpets_views::load_asset(&p, &Default::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("a.glb") && e.contains("unknown property"), "{e}");
+}
+
+/// A GLB image without a URI or buffer view: `gltf`'s `Image::source` unwrapped it.
+#[test]
+fn gltf_image_without_a_source_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("a.glb");
+    std::fs::write(&p, data("sourceless-image.glb")).unwrap();
+    let e = smalpets_views::load_asset(&p, &Default::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("a.glb") && e.contains("image"), "{e}");
+}
+
+/// An OBJ whose MTL has `Kd 0.`: `tobj` 4 panicked on colour lines with fewer than three
+/// values. The input holds both files, split at the fuzz target's marker.
+#[test]
+fn mtl_with_a_short_colour_leaves_the_obj_grey() {
+    let input = data("short-kd.obj-and-mtl");
+    let marker = b"\n%%SMALPETS-FUZZ-NEXT-FILE%%\n";
+    let at = input
+        .windows(marker.len())
+        .position(|w| w == marker)
+        .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("m.mtl"), &input[at + marker.len()..]).unwrap();
+    let p = dir.path().join("a.obj");
+    std::fs::write(&p, &input[..at]).unwrap();
+    // The mutated OBJ may be refused itself; what matters is a sentence naming the
+    // file instead of a panic inside `tobj`.
+    let e = smalpets_views::load_asset(&p, &Default::default())
+        .err()
+        .map(|e| e.to_string());
+    assert!(e.as_deref().is_none_or(|e| e.contains("a.obj")), "{e:?}");
+    // A short colour line alone loses the materials, not the mesh.
+    std::fs::write(dir.path().join("m.mtl"), b"newmtl skin\nKd 0.\n").unwrap();
+    std::fs::write(
+        &p,
+        b"mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl skin\nf 1 2 3\n",
+    )
+    .unwrap();
+    let a = smalpets_views::load_asset(&p, &Default::default()).unwrap();
+    let smalpets_views::AssetContent::Mesh(m) = a.content else {
+        panic!("an OBJ is a mesh")
+    };
+    assert!(
+        m.textures.is_empty() && m.materials.len() == 1,
+        "{:?}",
+        m.materials
+    );
+}
+
+/// Face indices `tobj` multiplied unchecked: a relative index before the first texture
+/// coordinate (as found), zero, and one far beyond the file.
+#[test]
+fn obj_face_indices_out_of_range_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("a.obj");
+    let head = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\n";
+    for face in [
+        "f -1/-13/-1 -2/-1/-1 -3/-1/-1",
+        "f 0 1 2",
+        "f 1 2 99999999999999999",
+    ] {
+        std::fs::write(&p, format!("{head}{face}\n")).unwrap();
+        let e = smalpets_views::load_asset(&p, &Default::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("a.obj") && e.contains("out of bounds"),
+            "{face}: {e}"
+        );
+    }
+    std::fs::write(&p, format!("{head}f -1/-1/-1 -2/-1/-1 -3/-1/-1\n")).unwrap();
+    smalpets_views::load_asset(&p, &Default::default()).unwrap();
+}

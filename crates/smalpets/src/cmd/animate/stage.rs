@@ -1,0 +1,171 @@
+//! Cameras and pictures for animations: where the camera is on every frame, and the
+//! posed Gaussians rendered over a backdrop.
+//!
+//! The camera is planned from the body meshes of all frames before anything is drawn,
+//! so it frames the whole motion: `fixed` is one side-on three-quarter view (from the
+//! animal's left and a little ahead and above, along its own axes) that holds every
+//! frame; `follow` is the same view riding along with the root's travel, framed on the
+//! motion with the travel taken out; `orbit` circles the animal once over the clip;
+//! `auto` is `fixed` unless the animal travels farther than its own length (a trot or
+//! gallop would shrink to a speck), then `follow`.
+
+use glam::{Affine3A, Quat, Vec3};
+use image::RgbaImage;
+use smalpets_core::camera::{Camera, Intrinsics};
+use smalpets_raster::{Rasterizer, RenderOptions};
+use smalpets_smal::BodyParams;
+use smalpets_splat::Gaussians;
+
+use crate::cmd::model::render::frame_view;
+
+/// Backdrop (display RGB, 0..1): a light warm grey.
+const BACKDROP: [f32; 3] = [0.93, 0.93, 0.91];
+
+/// How the camera moves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CameraMode {
+    /// Fixed, or follow when the animal travels farther than its own length.
+    Auto,
+    /// Circle the animal once over the clip.
+    Orbit,
+    /// One view that frames the whole motion.
+    Fixed,
+    /// Ride along with the animal's travel.
+    Follow,
+}
+
+/// The body's forward, left and up axes in the world (from its global orientation).
+fn axes(p: &BodyParams) -> (Vec3, Vec3, Vec3) {
+    let r = Quat::from_scaled_axis(Vec3::from_array(p.global_orient));
+    (r * Vec3::X, r * Vec3::Y, r * Vec3::Z)
+}
+
+/// The side-on three-quarter view direction (target → eye) of a body.
+fn side_view(p: &BodyParams) -> Vec3 {
+    let (fwd, left, up) = axes(p);
+    (0.45 * fwd + left + 0.3 * up).normalize()
+}
+
+/// One camera per frame. `bodies[f]` holds (a subsample of) frame f's body vertices
+/// and `roots[f]` its root position; `base` gives the body's axes.
+pub fn plan(
+    mode: CameraMode,
+    size: u32,
+    base: &BodyParams,
+    bodies: &[Vec<Vec3>],
+    roots: &[Vec3],
+) -> Vec<Camera> {
+    let (_, _, up) = axes(base);
+    let view = side_view(base);
+    let n = bodies.len();
+    let mode = match mode {
+        CameraMode::Auto => {
+            let travel = match (roots.first(), roots.last()) {
+                (Some(a), Some(b)) => a.distance(*b),
+                _ => 0.0,
+            };
+            let (lo, hi) = bodies.first().into_iter().flatten().fold(
+                (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+                |(l, h), p| (l.min(*p), h.max(*p)),
+            );
+            if travel > (hi - lo).max_element() {
+                CameraMode::Follow
+            } else {
+                CameraMode::Fixed
+            }
+        }
+        m => m,
+    };
+    match mode {
+        CameraMode::Fixed => {
+            let all: Vec<Vec3> = bodies.iter().flatten().copied().collect();
+            vec![frame_view(&all, size, view, up); n]
+        }
+        CameraMode::Follow => {
+            let r0 = roots.first().copied().unwrap_or(Vec3::ZERO);
+            let rel: Vec<Vec3> = bodies
+                .iter()
+                .zip(roots)
+                .flat_map(|(b, r)| b.iter().map(move |p| *p - (*r - r0)))
+                .collect();
+            let cam = frame_view(&rel, size, view, up);
+            roots.iter().map(|r| shifted(&cam, *r - r0)).collect()
+        }
+        CameraMode::Orbit | CameraMode::Auto => {
+            let all: Vec<Vec3> = bodies.iter().flatten().copied().collect();
+            orbit(&all, size, view, up, n)
+        }
+    }
+}
+
+/// `n` cameras circling `pos` once about `up`, starting from `view`, all at the
+/// distance that holds the bounding sphere.
+pub fn orbit(pos: &[Vec3], size: u32, view: Vec3, up: Vec3, n: usize) -> Vec<Camera> {
+    let (lo, hi) = pos.iter().fold(
+        (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+        |(l, h), p| (l.min(*p), h.max(*p)),
+    );
+    let centre = 0.5 * (lo + hi);
+    let radius = pos.iter().map(|p| p.distance(centre)).fold(1e-6, f32::max);
+    let fov = 30f32.to_radians();
+    let dist = radius / (0.5 * fov).sin() * 1.02;
+    let intrinsics = Intrinsics::from_fov_y(fov, size, size);
+    (0..n)
+        .map(|i| {
+            let turn = Quat::from_axis_angle(up, std::f32::consts::TAU * i as f32 / n as f32);
+            Camera::look_at(intrinsics, centre + dist * (turn * view), centre, up)
+        })
+        .collect()
+}
+
+/// `cam` moved by `t` in the world.
+fn shifted(cam: &Camera, t: Vec3) -> Camera {
+    Camera::new(
+        cam.intrinsics,
+        cam.camera_from_world * Affine3A::from_translation(-t),
+    )
+}
+
+/// The side view that frames `verts` (`V × 3`) for a single picture of a body.
+pub fn still(size: u32, base: &BodyParams, verts: &[f32]) -> Camera {
+    let pos: Vec<Vec3> = verts.chunks_exact(3).map(Vec3::from_slice).collect();
+    let (_, _, up) = axes(base);
+    frame_view(&pos, size, side_view(base), up)
+}
+
+/// Every `step`-th vertex of a flat `V × 3` array (enough to frame a body).
+pub fn subsample(verts: &[f32], step: usize) -> Vec<Vec3> {
+    verts
+        .chunks_exact(3)
+        .step_by(step.max(1))
+        .map(Vec3::from_slice)
+        .collect()
+}
+
+/// The body's axes, for callers that orbit.
+pub fn up_and_view(base: &BodyParams) -> (Vec3, Vec3) {
+    (axes(base).2, side_view(base))
+}
+
+/// Renders Gaussians over the backdrop, reusing the rasterizer's buffers.
+#[derive(Debug, Default)]
+pub struct Painter {
+    raster: Rasterizer,
+}
+
+impl Painter {
+    /// The picture of `g` from `cam`, opaque RGBA.
+    pub fn paint(&mut self, g: &Gaussians, cam: &Camera) -> anyhow::Result<RgbaImage> {
+        let opts = RenderOptions {
+            background: BACKDROP,
+            ..Default::default()
+        };
+        let out = self.raster.render(g, cam, &opts)?;
+        let mut img = RgbaImage::new(out.width, out.height);
+        for (px, rgb) in img.pixels_mut().zip(out.rgb.chunks_exact(3)) {
+            let c = |v: f32| (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
+            *px = image::Rgba([c(rgb[0]), c(rgb[1]), c(rgb[2]), 255]);
+        }
+        Ok(img)
+    }
+}
