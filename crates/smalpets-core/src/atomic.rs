@@ -89,6 +89,15 @@ pub fn sweep_stale(dir: impl AsRef<Path>) {
     }
 }
 
+/// Temp files are private (0600) by default; an output is meant to be shared like any
+/// file the user writes, so it gets `mode` less the umask, as `open(2)` would give it.
+fn shareable(builder: &mut tempfile::Builder<'_, '_>, mode: u32) {
+    #[cfg(unix)]
+    builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(mode));
+    #[cfg(not(unix))]
+    let _ = (builder, mode);
+}
+
 /// Writes `bytes` to `path` atomically (temp file in the same folder, fsync, rename).
 pub fn write_atomic(path: impl AsRef<Path>, bytes: &[u8]) -> Result<(), WriteError> {
     write_atomic_with(path, |w| w.write_all(bytes))
@@ -103,7 +112,9 @@ pub fn write_atomic_with(
     let path = path.as_ref();
     let dir = parent_dir(path);
     sweep_stale(dir);
-    let tmp = tempfile::Builder::new()
+    let mut builder = tempfile::Builder::new();
+    shareable(&mut builder, 0o666);
+    let tmp = builder
         .prefix(&temp_prefix())
         .suffix(".tmp")
         .tempfile_in(dir)
@@ -162,7 +173,9 @@ impl StagedDir {
         }
         let parent = parent_dir(&dest);
         sweep_stale(parent);
-        let tmp = tempfile::Builder::new()
+        let mut builder = tempfile::Builder::new();
+        shareable(&mut builder, 0o777);
+        let tmp = builder
             .prefix(&temp_prefix())
             .tempdir_in(parent)
             .map_err(io_err(&dest))?;
@@ -291,5 +304,20 @@ mod tests {
     fn unwritable_folder_is_reported() {
         let e = check_writable("/nonexistent-dir-smalpets/x.png").unwrap_err();
         assert!(e.to_string().contains("/nonexistent-dir-smalpets/x.png"));
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn outputs_are_not_private() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let f = dir.path().join("out.bin");
+        write_atomic(&f, b"x").unwrap();
+        let staged = StagedDir::new(dir.path().join("folder")).unwrap();
+        let d = staged.commit().unwrap();
+        for p in [f, d] {
+            let mode = std::fs::metadata(&p).unwrap().permissions().mode();
+            assert_ne!(mode & 0o044, 0, "{} is private: {mode:o}", p.display());
+        }
     }
 }

@@ -76,6 +76,27 @@ fn gltf_image_without_a_source_is_refused() {
     assert!(e.contains("a.glb") && e.contains("image"), "{e}");
 }
 
+/// A glTF buffer URI whose percent escapes are not UTF-8 (`%AA`): `gltf` unwrapped the
+/// decoded text.
+#[test]
+fn gltf_uri_escapes_that_are_not_utf8_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("a.gltf");
+    let json = r#"{"asset":{"version":"2.0"},"buffers":[{"uri":"b%AA.bin","byteLength":4}]}"#;
+    std::fs::write(&p, json).unwrap();
+    let e = smalpets_views::load_asset(&p, &Default::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("a.gltf") && e.contains("UTF-8"), "{e}");
+    // Valid escapes still name their file.
+    let json = r#"{"asset":{"version":"2.0"},"buffers":[{"uri":"b%20c.bin","byteLength":4}]}"#;
+    std::fs::write(&p, json).unwrap();
+    let e = smalpets_views::load_asset(&p, &Default::default())
+        .unwrap_err()
+        .to_string();
+    assert!(!e.contains("UTF-8"), "{e}");
+}
+
 /// An OBJ whose MTL has `Kd 0.`: `tobj` 4 panicked on colour lines with fewer than three
 /// values. The input holds both files, split at the fuzz target's marker.
 #[test]

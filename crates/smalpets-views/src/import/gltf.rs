@@ -218,7 +218,8 @@ fn whiten_black_vertex_coloured(mesh: &mut Mesh) {
 /// Refuses the files `gltf` 1.4 panics on (found by fuzzing, see fuzz/README.md) before
 /// `gltf::import` sees them: a GLB declaring a length shorter than its own 12-byte header
 /// (an unchecked subtraction), a primitive whose POSITION accessor does not exist
-/// (`gltf-json`'s validation indexes it before checking), and an image without a source.
+/// (`gltf-json`'s validation indexes it before checking), an image without a source and a
+/// relative URI whose percent escapes are not UTF-8.
 fn refuse_what_gltf_panics_on(path: &Path) -> Result<(), ViewsError> {
     use ::gltf::json::mesh::Semantic;
     use ::gltf::json::validation::Checked;
@@ -251,6 +252,18 @@ fn refuse_what_gltf_panics_on(path: &Path) -> Result<(), ViewsError> {
             problem: "a POSITION attribute names an accessor that does not exist".into(),
         });
     }
+    // A relative URI is percent-decoded and unwrapped as UTF-8.
+    let uris = root.buffers.iter().filter_map(|b| b.uri.as_deref());
+    let uris = uris.chain(root.images.iter().filter_map(|i| i.uri.as_deref()));
+    if let Some(uri) = uris
+        .filter(|u| !u.contains(':'))
+        .find(|u| String::from_utf8(percent_decoded(u)).is_err())
+    {
+        return Err(ViewsError::Malformed {
+            path: path.to_path_buf(),
+            problem: format!("the URI {uri:?} does not decode to UTF-8 text"),
+        });
+    }
     // `Image::source` unwraps the URI, or the MIME type of an image in a buffer view.
     let sourceless = root.images.iter().any(|i| match i.buffer_view {
         Some(_) => i.mime_type.is_none(),
@@ -263,6 +276,24 @@ fn refuse_what_gltf_panics_on(path: &Path) -> Result<(), ViewsError> {
         });
     }
     Ok(())
+}
+
+/// `%XY` escapes decoded to bytes, other characters kept (as `gltf` decodes relative URIs).
+fn percent_decoded(uri: &str) -> Vec<u8> {
+    let b = uri.as_bytes();
+    let hex = |i: usize| b.get(i).and_then(|&c| (c as char).to_digit(16));
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        if let (b'%', Some(h), Some(l)) = (b[i], hex(i + 1), hex(i + 2)) {
+            out.push((16 * h + l) as u8);
+            i += 3;
+        } else {
+            out.push(b[i]);
+            i += 1;
+        }
+    }
+    out
 }
 
 /// Checks that every accessor the importer reads has a type the glTF spec allows for its
