@@ -21,7 +21,7 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Run the built-in demo: build the default quadruped, pose it and write pictures.
+    /// Run the built-in demo: pictures of the built-in quadruped, a fit of a dog it makes itself, and its walking GIF.
     Demo(crate::cmd::demo::Args),
     /// Inspect, convert, build and pose body models.
     #[command(subcommand)]
@@ -46,7 +46,7 @@ pub enum Command {
     Animate(crate::cmd::animate::Args),
     /// Render an avatar: a still picture or a turntable.
     Render(crate::cmd::render::Args),
-    /// Measure the speed of the hot paths (rasterizer, LBS).
+    /// Measure the speed of the hot paths (rasterizer, LBS, animation frames).
     #[command(subcommand)]
     Bench(crate::cmd::bench::BenchCommand),
 }
