@@ -24,7 +24,9 @@ pub enum Preset {
 /// Adam learning rates per parameter group.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct LearningRates {
-    /// Gaussian means at the start of Stage II, decaying exponentially to `means_final`.
+    /// Gaussian means at the start of Stage II, decaying exponentially to `means_final`;
+    /// both in units of the scene extent, as in 3DGS (1.1 × the camera distance, 2.2 for
+    /// the views `smalpets views` renders).
     pub means: f32,
     pub means_final: f32,
     /// SH DC coefficients; higher bands use `sh_dc / 20`.

@@ -119,9 +119,11 @@ pub fn step(
 ) -> Result<StepLog, crate::FitError> {
     let w = &opts.weights;
     let total = opts.stage2_iters.max(1) as f32;
-    // 3DGS: the position learning rate decays exponentially over the stage.
+    // 3DGS: the position learning rate is relative to the scene extent and decays
+    // exponentially over the stage.
     let t = it as f32 / total;
-    cloud.adam.groups[0].lr = opts.lr.means * (opts.lr.means_final / opts.lr.means).powf(t);
+    cloud.adam.groups[0].lr =
+        data.extent() * opts.lr.means * (opts.lr.means_final / opts.lr.means).powf(t);
 
     cloud.g.sh = merge_sh(&cloud.sh_dc, &cloud.sh_rest, cloud.g.sh_degree);
     let view = &data.views[view_index];

@@ -12,16 +12,21 @@ fn data(name: &str) -> Vec<u8> {
     .unwrap()
 }
 
+/// The error `load_asset` gives for the found file `name`, saved as `as_name`.
+fn refusal(name: &str, as_name: &str) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join(as_name);
+    std::fs::write(&p, data(name)).unwrap();
+    smalpets_views::load_asset(&p, &Default::default())
+        .unwrap_err()
+        .to_string()
+}
+
 /// A GLB whose rotation channel's output accessor is VEC3 (the `gltf` crate's reader
 /// debug-asserted VEC4, and read garbage in release builds).
 #[test]
 fn gltf_rotation_of_the_wrong_type_is_refused() {
-    let dir = tempfile::tempdir().unwrap();
-    let p = dir.path().join("a.glb");
-    std::fs::write(&p, data("vec3-rotation.glb")).unwrap();
-    let e = smalpets_views::load_asset(&p, &Default::default())
-        .unwrap_err()
-        .to_string();
+    let e = refusal("vec3-rotation.glb", "a.glb");
     assert!(e.contains("a.glb") && e.contains("animation values"), "{e}");
 }
 
@@ -29,12 +34,7 @@ fn gltf_rotation_of_the_wrong_type_is_refused() {
 /// indexed it and panicked.
 #[test]
 fn gltf_position_of_a_missing_accessor_is_refused() {
-    let dir = tempfile::tempdir().unwrap();
-    let p = dir.path().join("a.gltf");
-    std::fs::write(&p, data("missing-position.gltf")).unwrap();
-    let e = smalpets_views::load_asset(&p, &Default::default())
-        .unwrap_err()
-        .to_string();
+    let e = refusal("missing-position.gltf", "a.gltf");
     assert!(e.contains("a.gltf") && e.contains("POSITION"), "{e}");
 }
 
@@ -42,12 +42,7 @@ fn gltf_position_of_a_missing_accessor_is_refused() {
 /// unchecked.
 #[test]
 fn glb_shorter_than_its_header_is_refused() {
-    let dir = tempfile::tempdir().unwrap();
-    let p = dir.path().join("a.glb");
-    std::fs::write(&p, data("zero-length.glb")).unwrap();
-    let e = smalpets_views::load_asset(&p, &Default::default())
-        .unwrap_err()
-        .to_string();
+    let e = refusal("zero-length.glb", "a.glb");
     assert!(e.contains("a.glb") && e.contains("GLB header"), "{e}");
 }
 
@@ -55,24 +50,14 @@ fn glb_shorter_than_its_header_is_refused() {
 /// unwrapped it.
 #[test]
 fn gltf_unknown_animation_path_is_refused() {
-    let dir = tempfile::tempdir().unwrap();
-    let p = dir.path().join("a.glb");
-    std::fs::write(&p, data("unknown-path.glb")).unwrap();
-    let e = smalpets_views::load_asset(&p, &Default::default())
-        .unwrap_err()
-        .to_string();
+    let e = refusal("unknown-path.glb", "a.glb");
     assert!(e.contains("a.glb") && e.contains("unknown property"), "{e}");
 }
 
 /// A GLB image without a URI or buffer view: `gltf`'s `Image::source` unwrapped it.
 #[test]
 fn gltf_image_without_a_source_is_refused() {
-    let dir = tempfile::tempdir().unwrap();
-    let p = dir.path().join("a.glb");
-    std::fs::write(&p, data("sourceless-image.glb")).unwrap();
-    let e = smalpets_views::load_asset(&p, &Default::default())
-        .unwrap_err()
-        .to_string();
+    let e = refusal("sourceless-image.glb", "a.glb");
     assert!(e.contains("a.glb") && e.contains("image"), "{e}");
 }
 
@@ -158,4 +143,12 @@ fn obj_face_indices_out_of_range_are_refused() {
     }
     std::fs::write(&p, format!("{head}f -1/-1/-1 -2/-1/-1 -3/-1/-1\n")).unwrap();
     smalpets_views::load_asset(&p, &Default::default()).unwrap();
+}
+
+/// A GLB whose skin's inverse-bind-matrix accessor has a count of 0: `gltf`'s reader
+/// computed `stride · (count − 1)` unchecked and overflowed.
+#[test]
+fn gltf_accessor_without_elements_is_refused() {
+    let e = refusal("empty-accessor.glb", "a.glb");
+    assert!(e.contains("a.glb") && e.contains("has no elements"), "{e}");
 }

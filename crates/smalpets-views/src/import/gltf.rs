@@ -16,6 +16,7 @@ use ::gltf::image::Format;
 use ::gltf::mesh::Mode;
 use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
 
+use super::gltf_guards;
 use super::{
     ANIMATION_FPS, AnimationInfo, AssetContent, AssetFormat, AssetStats, ImportOptions, SkinInfo,
 };
@@ -42,12 +43,12 @@ pub(super) fn load(
     path: &Path,
     opts: &ImportOptions,
 ) -> Result<(AssetContent, AssetStats), ViewsError> {
-    refuse_what_gltf_panics_on(path)?;
+    gltf_guards::refuse_before_import(path)?;
     let (doc, buffers, images) = ::gltf::import(path).map_err(|source| ViewsError::Gltf {
         path: path.to_path_buf(),
         source,
     })?;
-    check_accessor_types(&doc, path)?;
+    gltf_guards::check_accessors(&doc, &buffers, path)?;
     let get = data(&buffers);
 
     let mut stats = AssetStats::new(AssetFormat::Gltf);
@@ -213,168 +214,6 @@ fn whiten_black_vertex_coloured(mesh: &mut Mesh) {
             mesh.materials.len() - 1
         });
     }
-}
-
-/// Refuses the files `gltf` 1.4 panics on (found by fuzzing, see fuzz/README.md) before
-/// `gltf::import` sees them: a GLB declaring a length shorter than its own 12-byte header
-/// (an unchecked subtraction), a primitive whose POSITION accessor does not exist
-/// (`gltf-json`'s validation indexes it before checking), an image without a source and a
-/// relative URI whose percent escapes are not UTF-8.
-fn refuse_what_gltf_panics_on(path: &Path) -> Result<(), ViewsError> {
-    use ::gltf::json::mesh::Semantic;
-    use ::gltf::json::validation::Checked;
-    // Unreadable or unparsable files are left for the import to report.
-    let Ok(bytes) = std::fs::read(path) else {
-        return Ok(());
-    };
-    let glb_length = bytes
-        .get(8..12)
-        .map(|l| u32::from_le_bytes([l[0], l[1], l[2], l[3]]));
-    if bytes.starts_with(b"glTF") && glb_length.is_some_and(|l| l < 12) {
-        return Err(ViewsError::Malformed {
-            path: path.to_path_buf(),
-            problem: "the GLB header declares a length shorter than the header itself".into(),
-        });
-    }
-    let Ok(g) = ::gltf::Gltf::from_slice_without_validation(&bytes) else {
-        return Ok(());
-    };
-    let root = g.document.as_json();
-    let dangling = root
-        .meshes
-        .iter()
-        .flat_map(|m| &m.primitives)
-        .filter_map(|p| p.attributes.get(&Checked::Valid(Semantic::Positions)))
-        .any(|i| i.value() >= root.accessors.len());
-    if dangling {
-        return Err(ViewsError::Malformed {
-            path: path.to_path_buf(),
-            problem: "a POSITION attribute names an accessor that does not exist".into(),
-        });
-    }
-    // A relative URI is percent-decoded and unwrapped as UTF-8.
-    let uris = root.buffers.iter().filter_map(|b| b.uri.as_deref());
-    let uris = uris.chain(root.images.iter().filter_map(|i| i.uri.as_deref()));
-    if let Some(uri) = uris
-        .filter(|u| !u.contains(':'))
-        .find(|u| String::from_utf8(percent_decoded(u)).is_err())
-    {
-        return Err(ViewsError::Malformed {
-            path: path.to_path_buf(),
-            problem: format!("the URI {uri:?} does not decode to UTF-8 text"),
-        });
-    }
-    // `Image::source` unwraps the URI, or the MIME type of an image in a buffer view.
-    let sourceless = root.images.iter().any(|i| match i.buffer_view {
-        Some(_) => i.mime_type.is_none(),
-        None => i.uri.is_none(),
-    });
-    if sourceless {
-        return Err(ViewsError::Malformed {
-            path: path.to_path_buf(),
-            problem: "an image has neither a URI nor a buffer view with a MIME type".into(),
-        });
-    }
-    Ok(())
-}
-
-/// `%XY` escapes decoded to bytes, other characters kept (as `gltf` decodes relative URIs).
-fn percent_decoded(uri: &str) -> Vec<u8> {
-    let b = uri.as_bytes();
-    let hex = |i: usize| b.get(i).and_then(|&c| (c as char).to_digit(16));
-    let mut out = Vec::with_capacity(b.len());
-    let mut i = 0;
-    while i < b.len() {
-        if let (b'%', Some(h), Some(l)) = (b[i], hex(i + 1), hex(i + 2)) {
-            out.push((16 * h + l) as u8);
-            i += 3;
-        } else {
-            out.push(b[i]);
-            i += 1;
-        }
-    }
-    out
-}
-
-/// Checks that every accessor the importer reads has a type the glTF spec allows for its
-/// use. The `gltf` crate's readers assume it (a debug assertion, or `unreachable!` for an
-/// unexpected component type), so such a file would be read as garbage or panic (found
-/// by fuzzing, see fuzz/README.md).
-fn check_accessor_types(doc: &::gltf::Document, path: &Path) -> Result<(), ViewsError> {
-    use ::gltf::accessor::{DataType as T, Dimensions as D};
-    use ::gltf::mesh::Semantic as S;
-    const FLOAT: &[T] = &[T::F32];
-    const UNIT: &[T] = &[T::U8, T::U16, T::F32];
-    const SIGNED_UNIT: &[T] = &[T::I8, T::U8, T::I16, T::U16, T::F32];
-    let check = |a: ::gltf::Accessor, what: &str, dims: &[D], types: &[T]| {
-        if dims.contains(&a.dimensions()) && types.contains(&a.data_type()) {
-            return Ok(());
-        }
-        Err(ViewsError::Malformed {
-            path: path.to_path_buf(),
-            problem: format!(
-                "accessor {} ({what}) holds {:?} {:?}, which glTF does not allow there",
-                a.index(),
-                a.dimensions(),
-                a.data_type()
-            ),
-        })
-    };
-    for p in doc.meshes().flat_map(|m| m.primitives()) {
-        for (semantic, a) in p.attributes() {
-            let (dims, types): (&[D], &[T]) = match semantic {
-                S::Positions | S::Normals => (&[D::Vec3], FLOAT),
-                S::Tangents => (&[D::Vec4], FLOAT),
-                S::TexCoords(_) => (&[D::Vec2], UNIT),
-                S::Colors(_) => (&[D::Vec3, D::Vec4], UNIT),
-                S::Joints(_) => (&[D::Vec4], &[T::U8, T::U16]),
-                S::Weights(_) => (&[D::Vec4], UNIT),
-                #[allow(unreachable_patterns)]
-                _ => continue,
-            };
-            check(a, &format!("{semantic:?}"), dims, types)?;
-        }
-        if let Some(a) = p.indices() {
-            check(a, "indices", &[D::Scalar], &[T::U8, T::U16, T::U32])?;
-        }
-        for t in p.morph_targets() {
-            for a in [t.positions(), t.normals(), t.tangents()]
-                .into_iter()
-                .flatten()
-            {
-                check(a, "morph target", &[D::Vec3], FLOAT)?;
-            }
-        }
-    }
-    for a in doc.skins().filter_map(|s| s.inverse_bind_matrices()) {
-        check(a, "inverse bind matrices", &[D::Mat4], FLOAT)?;
-    }
-    // `Target::property` unwraps the path, which `gltf::import` leaves unchecked.
-    let unknown_path = doc
-        .as_json()
-        .animations
-        .iter()
-        .flat_map(|a| &a.channels)
-        .any(|c| !matches!(c.target.path, ::gltf::json::validation::Checked::Valid(_)));
-    if unknown_path {
-        return Err(ViewsError::Malformed {
-            path: path.to_path_buf(),
-            problem: "an animation channel targets an unknown property".into(),
-        });
-    }
-    for ch in doc
-        .animations()
-        .flat_map(|a| a.channels().collect::<Vec<_>>())
-    {
-        check(ch.sampler().input(), "animation times", &[D::Scalar], FLOAT)?;
-        let (dims, types): (&[D], &[T]) = match ch.target().property() {
-            Property::Translation | Property::Scale => (&[D::Vec3], FLOAT),
-            Property::Rotation => (&[D::Vec4], SIGNED_UNIT),
-            Property::MorphTargetWeights => (&[D::Scalar], SIGNED_UNIT),
-        };
-        check(ch.sampler().output(), "animation values", dims, types)?;
-    }
-    Ok(())
 }
 
 fn animation_name(a: &::gltf::Animation) -> String {

@@ -4,6 +4,7 @@
 //! held. One module per format; this one dispatches on the extension.
 
 mod gltf;
+mod gltf_guards;
 mod obj;
 mod ply;
 
