@@ -4,7 +4,14 @@
 //! so each array is a group with its own learning rate, and densification resizes groups
 //! row by row ([`Adam::retain_rows`], [`Adam::push_rows`]) keeping the moments of the
 //! rows that stay. The update is PyTorch's `torch.optim.Adam` (no weight decay,
-//! bias-corrected, eps added to the corrected second-moment root).
+//! bias-corrected, eps added to the corrected second-moment root). The update is
+//! element-wise, so it runs in parallel over fixed-size chunks with the same result for
+//! any thread count.
+
+use rayon::prelude::*;
+
+/// Parameters per parallel task of [`Adam::step`].
+const CHUNK: usize = 16 * 1024;
 
 /// Adam hyper-parameters shared by all groups.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -92,16 +99,17 @@ impl Adam {
             assert_eq!(p.len(), group.m.len(), "parameter array length");
             assert_eq!(g.len(), group.m.len(), "gradient array length");
             let step = group.lr / bc1;
-            for (((p, &g), m), v) in p
-                .iter_mut()
-                .zip(g.iter())
-                .zip(&mut group.m)
-                .zip(&mut group.v)
-            {
-                *m = beta1 * *m + (1.0 - beta1) * g;
-                *v = beta2 * *v + (1.0 - beta2) * g * g;
-                *p -= step * *m / ((*v).sqrt() / bc2_sqrt + eps);
-            }
+            p.par_chunks_mut(CHUNK)
+                .zip(g.par_chunks(CHUNK))
+                .zip(group.m.par_chunks_mut(CHUNK))
+                .zip(group.v.par_chunks_mut(CHUNK))
+                .for_each(|(((p, g), m), v)| {
+                    for (((p, &g), m), v) in p.iter_mut().zip(g).zip(m).zip(v) {
+                        *m = beta1 * *m + (1.0 - beta1) * g;
+                        *v = beta2 * *v + (1.0 - beta2) * g * g;
+                        *p -= step * *m / ((*v).sqrt() / bc2_sqrt + eps);
+                    }
+                });
         }
     }
 

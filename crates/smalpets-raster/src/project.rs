@@ -78,13 +78,14 @@ impl View {
     }
 }
 
-/// One Gaussian as the tile kernels read it: 64 bytes, one cache line.
+/// One Gaussian as the tile kernels read it, 48 bytes: binning copies one per
+/// (tile, Gaussian) pair, so every byte counts (the tile range lives in [`TileRect`]).
 /// The exponent, in base 2, at pixel offset (dx, dy) from the mean is
 /// `e = na·dx² + nb·dx·dy + nc·dy² + ln_o` with na = −a/2·log₂e, nb = −b·log₂e,
 /// nc = −c/2·log₂e for the conic (a, b, c) and ln_o = log₂ o; the pixel is drawn iff
 /// `e ≥ emin` (also base 2), with α = min(0.99, 2^e).
 #[derive(Debug, Clone, Copy, Default)]
-#[repr(C, align(64))]
+#[repr(C, align(16))]
 pub(crate) struct Splat2d {
     pub mx: f32,
     pub my: f32,
@@ -95,17 +96,19 @@ pub(crate) struct Splat2d {
     pub emin: f32,
     pub rgb: [f32; 3],
     pub z: f32,
-    /// Inclusive pixel-row range of the support.
-    pub y0: i32,
-    pub y1: i32,
-    /// Tile range [x0, x1) × [y0, y1); empty when culled.
-    pub tiles: [u16; 4],
+    /// Inclusive pixel-row range of the support (image heights are at most 32768).
+    pub y0: i16,
+    pub y1: i16,
 }
 
-impl Splat2d {
-    pub fn is_visible(&self) -> bool {
-        self.tiles[0] < self.tiles[1] && self.tiles[2] < self.tiles[3]
-    }
+const _: () = assert!(std::mem::size_of::<Splat2d>() == 48);
+
+/// A splat's tile range [x0, x1) × [y0, y1); empty when culled.
+pub(crate) type TileRect = [u16; 4];
+
+/// Whether a splat with this tile range is drawn at all.
+pub(crate) fn is_visible(r: &TileRect) -> bool {
+    r[0] < r[1] && r[2] < r[3]
 }
 
 /// Everything the projection of one Gaussian computes, kept for the backward pass.
@@ -257,9 +260,9 @@ pub(crate) fn raw_colour(g: &Gaussians, i: usize, view: &View, degree: usize) ->
 
 const LN_255: f32 = 5.541_264;
 
-/// Projects Gaussian `i` into its splat (invisible when culled). Compiled for AVX-512,
-/// AVX2+FMA and baseline x86-64 (chosen at run time), so rounding and `ln` are single
-/// instructions or inlined code rather than libm calls.
+/// Projects Gaussian `i` into its splat, tile range (empty when culled) and screen
+/// radius. Compiled for AVX-512, AVX2+FMA and baseline x86-64 (chosen at run time), so
+/// rounding and `ln` are single instructions or inlined code rather than libm calls.
 #[multiversion(targets(
     "x86_64+avx512f+avx512bw+avx512cd+avx512dq+avx512vl+avx2+fma+bmi1+bmi2+lzcnt+popcnt",
     "x86_64+avx2+fma+bmi1+bmi2+lzcnt+popcnt",
@@ -270,8 +273,8 @@ pub(crate) fn project_one(
     view: &View,
     opts: &RenderOptions,
     degree: usize,
-) -> (Splat2d, f32) {
-    let culled = (Splat2d::default(), 0.0);
+) -> (Splat2d, TileRect, f32) {
+    let culled = (Splat2d::default(), [0; 4], 0.0);
     let Some(geo) = geometry(g, i, view, opts) else {
         return culled;
     };
@@ -309,15 +312,15 @@ pub(crate) fn project_one(
             emin: LOG2_E * (ln_o - 4.5).max(-LN_255),
             rgb,
             z: geo.pc[2],
-            y0: y0 as i32,
-            y1: y1 as i32,
-            tiles: [
-                (x0 / tile) as u16,
-                (x1 / tile + 1) as u16,
-                (y0 / tile) as u16,
-                (y1 / tile + 1) as u16,
-            ],
+            y0: y0 as i16,
+            y1: y1 as i16,
         },
+        [
+            (x0 / tile) as u16,
+            (x1 / tile + 1) as u16,
+            (y0 / tile) as u16,
+            (y1 / tile + 1) as u16,
+        ],
         hx.max(hy),
     )
 }

@@ -51,18 +51,11 @@ pub(crate) const T_MIN: f32 = 1e-4;
 /// Opacity clamp.
 pub(crate) const ALPHA_MAX: f32 = 0.99;
 
-/// Sum of 16 lanes as a fixed pairwise tree (vectorises; deterministic).
+/// Whether every lane of a row is finished (holds −T), as one vector compare: the
+/// short-circuit `all` compiles to a chain of scalar compares and branches.
 #[inline(always)]
-pub(crate) fn hsum(a: &[f32; TILE]) -> f32 {
-    let mut b = [0.0f32; 8];
-    for i in 0..8 {
-        b[i] = a[i] + a[i + 8];
-    }
-    let mut c = [0.0f32; 4];
-    for i in 0..4 {
-        c[i] = b[i] + b[i + 4];
-    }
-    (c[0] + c[2]) + (c[1] + c[3])
+fn finished(t: &[f32; TILE]) -> bool {
+    t.iter().fold(true, |all, &t| all & (t < 0.0))
 }
 
 /// Pixel-centre x offsets of a tile row starting at pixel column `x0`.
@@ -75,8 +68,8 @@ pub(crate) fn lane_x(x0: u32) -> [f32; TILE] {
 /// row is `y0`.
 #[inline(always)]
 pub(crate) fn splat_rows(s: &Splat2d, y0: u32) -> std::ops::Range<usize> {
-    let r0 = (s.y0 - y0 as i32).max(0) as usize;
-    let r1 = (s.y1 - y0 as i32 + 1).clamp(0, TILE as i32) as usize;
+    let r0 = (i32::from(s.y0) - y0 as i32).max(0) as usize;
+    let r1 = (i32::from(s.y1) - y0 as i32 + 1).clamp(0, TILE as i32) as usize;
     r0..r1.max(r0)
 }
 
@@ -111,7 +104,7 @@ pub(crate) fn forward_tile<const SAVE: bool>(
         } = *s;
         for row in splat_rows(s, y0) {
             let t = &mut out.t[row];
-            if t.iter().all(|&t| t < 0.0) {
+            if finished(t) {
                 continue;
             }
             let dy = (y0 + row as u32) as f32 + 0.5 - my;
@@ -147,7 +140,7 @@ pub(crate) fn forward_tile<const SAVE: bool>(
                 }
             }
         }
-        if k % 16 == 15 && out.t.iter().flatten().all(|&t| t < 0.0) {
+        if k % 16 == 15 && out.t.iter().all(finished) {
             break;
         }
     }

@@ -4,20 +4,25 @@
 //! Forward: project (parallel over Gaussians) → bin (radix sort by depth, then a
 //! counting sort by tile in parallel bands, see `tiles`) → composite (parallel over tiles) → untile into row-major images.
 //! Backward: per tile back to front (parallel over tiles, one gradient record per
-//! tile-Gaussian pair) → sum the records per Gaussian in list order (sequential, so the
-//! result does not depend on the thread count) → chain through the projection (parallel
-//! over Gaussians).
+//! tile-Gaussian pair) → sum the records per Gaussian (in list order, in a fixed number
+//! of parallel parts added in part order, so the result does not depend on the thread
+//! count) → chain through the projection (parallel over Gaussians).
 
 use crate::bwd::project::{GradSlots, project_vjp};
 use crate::bwd::rasterize::{IsectGrad, TileGrads, backward_tile};
 use crate::error::RasterError;
 use crate::options::{GaussianGrads, ImageGrads, RenderOptions, RenderOutput};
-use crate::project::{Splat2d, View, project_one};
+use crate::project::{Splat2d, TileRect, View, is_visible, project_one};
 use crate::rasterize::{TILE, TilePixels, forward_tile};
 use crate::tiles::{TileBins, split_runs};
 use rayon::prelude::*;
 use smalpets_core::camera::Camera;
 use smalpets_splat::Gaussians;
+
+/// Parts the backward's per-Gaussian sums are split into, summed in parallel. Fixed, so
+/// the gradients do not depend on the thread count; small, because each part costs a
+/// zeroed copy of the sums (and the machine this is tuned for has two cores).
+const SUM_PARTS: usize = 2;
 
 /// Alpha below which expected depth is reported as 0 (and gets no gradient).
 const DEPTH_ALPHA_MIN: f32 = 1e-6;
@@ -53,6 +58,7 @@ struct Saved {
 #[derive(Debug, Default)]
 pub struct Rasterizer {
     splats: Vec<Splat2d>,
+    rects: Vec<TileRect>,
     bins: TileBins,
     tiles: Vec<TilePixels>,
     output: RenderOutput,
@@ -130,16 +136,18 @@ impl Rasterizer {
         let view = View::new(cam);
         let n = g.len();
         self.splats.resize(n, Splat2d::default());
+        self.rects.resize(n, [0; 4]);
         self.output.radii.resize(n, 0.0);
         self.splats
             .par_iter_mut()
+            .zip(self.rects.par_iter_mut())
             .zip(self.output.radii.par_iter_mut())
             .enumerate()
             .with_min_len(512)
-            .for_each(|(i, (s, r))| (*s, *r) = project_one(g, i, &view, opts, degree));
+            .for_each(|(i, ((s, t), r))| (*s, *t, *r) = project_one(g, i, &view, opts, degree));
 
         let (tx, ty) = (view.tiles_x as usize, view.tiles_y as usize);
-        self.bins.build(&self.splats, tx, ty);
+        self.bins.build(&self.splats, &self.rects, tx, ty);
         self.tiles.resize(tx * ty, TilePixels::default());
         let bins = &self.bins;
         self.tiles.par_iter_mut().enumerate().for_each(|(t, tile)| {
@@ -234,7 +242,7 @@ impl Rasterizer {
         let n = g.len();
         self.grads.resize(n, g.coeffs());
         // Every record is written by `backward_tile`.
-        self.isect_grads.resize(self.bins.ranks.len(), [0.0; 10]);
+        self.isect_grads.resize(self.bins.ids.len(), [0.0; 10]);
         let tx = view.tiles_x as usize;
         let (bins, output) = (&self.bins, &self.output);
         let bg = saved.opts.background;
@@ -289,18 +297,29 @@ impl Rasterizer {
             }
         }
 
-        self.sums.clear();
-        self.sums.resize(n, [0.0; 10]);
-        for (&rank, ig) in bins.ranks.iter().zip(&self.isect_grads) {
-            let s = &mut self.sums[bins.gaussian(rank)];
-            for k in 0..10 {
-                s[k] += ig[k];
-            }
-        }
+        // Per Gaussian, the sum of its records: the records are cut into `SUM_PARTS`
+        // consecutive parts, each summed in list order into its own array, in parallel; the
+        // parts are added in part order below.
+        let records = self.isect_grads.len();
+        self.sums.resize(SUM_PARTS * n, [0.0; 10]);
+        let isect_grads = &self.isect_grads;
+        self.sums
+            .par_chunks_mut(n.max(1))
+            .enumerate()
+            .for_each(|(p, sums)| {
+                sums.fill([0.0; 10]);
+                let range = p * records / SUM_PARTS..(p + 1) * records / SUM_PARTS;
+                for (&i, ig) in bins.ids[range.clone()].iter().zip(&isect_grads[range]) {
+                    let s = &mut sums[i as usize];
+                    for k in 0..10 {
+                        s[k] += ig[k];
+                    }
+                }
+            });
 
         let stride = 3 * g.coeffs();
         let gr = &mut self.grads;
-        let (sums, splats) = (&self.sums, &self.splats);
+        let (sums, rects) = (&self.sums, &self.rects);
         (
             gr.v_means.par_chunks_mut(3),
             gr.v_log_scales.par_chunks_mut(3),
@@ -331,7 +350,7 @@ impl Rasterizer {
                     }
                     *v_opacity_logit = 0.0;
                     *mean2d_grad_norm = 0.0;
-                    if !splats[i].is_visible() {
+                    if !is_visible(&rects[i]) {
                         return;
                     }
                     let slots = GradSlots {
@@ -343,7 +362,13 @@ impl Rasterizer {
                         v_cov3d,
                         mean2d_grad_norm,
                     };
-                    project_vjp(g, i, &view, &saved.opts, saved.degree, &sums[i], slots);
+                    let mut sum = sums[i];
+                    for part in 1..SUM_PARTS {
+                        for (s, v) in sum.iter_mut().zip(&sums[part * n + i]) {
+                            *s += v;
+                        }
+                    }
+                    project_vjp(g, i, &view, &saved.opts, saved.degree, &sum, slots);
                 },
             );
         Ok(&self.grads)

@@ -26,7 +26,7 @@ const C3: [f32; 7] = [
 
 /// The SH basis values `Y_k(dir)` for k < (degree+1)²; entries past that are zero.
 /// `dir` must be a unit vector.
-#[inline]
+#[inline(always)]
 pub fn basis(degree: usize, dir: [f32; 3]) -> [f32; 16] {
     let [x, y, z] = dir;
     let mut b = [0.0f32; 16];
@@ -61,7 +61,7 @@ pub fn basis(degree: usize, dir: [f32; 3]) -> [f32; 16] {
 
 /// Partial derivatives `∂Y_k/∂(x, y, z)` of the basis polynomials (treating x, y, z as
 /// independent; the caller chains through the normalisation of the direction).
-#[inline]
+#[inline(always)]
 pub fn basis_grad(degree: usize, dir: [f32; 3]) -> [[f32; 3]; 16] {
     let [x, y, z] = dir;
     let mut g = [[0.0f32; 3]; 16];
@@ -107,7 +107,7 @@ pub fn basis_grad(degree: usize, dir: [f32; 3]) -> [[f32; 3]; 16] {
 
 /// Colour of one Gaussian before the clamp: `Σ_k sh[3k + c]·Y_k + 0.5` over the first
 /// `(degree+1)²` coefficients of its `sh` block.
-#[inline]
+#[inline(always)]
 pub fn colour(degree: usize, sh: &[f32], dir: [f32; 3]) -> [f32; 3] {
     let b = basis(degree, dir);
     let mut rgb = [0.5f32; 3];

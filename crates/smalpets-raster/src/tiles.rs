@@ -10,26 +10,26 @@
 //! order once; the scatter reads that copy sequentially and writes each tile's splats
 //! into list order, so the tile kernels stream their list instead of chasing indices.
 
-use crate::project::Splat2d;
+use crate::project::{Splat2d, TileRect, is_visible};
 use rayon::prelude::*;
 
 /// The per-tile, depth-sorted Gaussian lists of one render. Buffers are reused.
 #[derive(Debug, Default)]
 pub(crate) struct TileBins {
-    /// `offsets[t]..offsets[t + 1]` is tile t's run in `ranks` and `splats`.
+    /// `offsets[t]..offsets[t + 1]` is tile t's run in `ids` and `splats`.
     pub offsets: Vec<u32>,
-    /// The depth rank of each list entry's Gaussian (ascending within a tile).
-    pub ranks: Vec<u32>,
+    /// The index of each list entry's Gaussian.
+    pub ids: Vec<u32>,
     /// Each list entry's splat.
     pub splats: Vec<Splat2d>,
     /// The visible splats in depth order.
     sorted: Vec<Splat2d>,
     /// The visible Gaussians' sort keys in depth order (the low 32 bits are the index),
     /// and the radix sort's scratch.
-    pub order: Vec<u64>,
+    order: Vec<u64>,
     scratch: Vec<u64>,
     /// The tile ranges of `order`, compact for the counting scans.
-    rects: Vec<[u16; 4]>,
+    rects: Vec<TileRect>,
 }
 
 /// Stable LSD radix sort of `keys` by their high 32 bits (8-bit digits; a pass where all
@@ -61,16 +61,24 @@ fn radix_sort_high_word(keys: &mut Vec<u64>, scratch: &mut Vec<u64>) {
 }
 
 impl TileBins {
-    /// Bins the visible splats of a `tiles_x × tiles_y` grid.
-    pub fn build(&mut self, splats: &[Splat2d], tiles_x: usize, tiles_y: usize) {
+    /// Bins the visible splats (those with a non-empty tile range) of a
+    /// `tiles_x × tiles_y` grid.
+    pub fn build(
+        &mut self,
+        splats: &[Splat2d],
+        tiles: &[TileRect],
+        tiles_x: usize,
+        tiles_y: usize,
+    ) {
         let n_tiles = tiles_x * tiles_y;
         self.order.clear();
         self.order.extend(
             splats
                 .iter()
+                .zip(tiles)
                 .enumerate()
-                .filter(|(_, s)| s.is_visible())
-                .map(|(i, s)| (u64::from(s.z.to_bits()) << 32) | i as u64),
+                .filter(|(_, (_, r))| is_visible(r))
+                .map(|(i, (s, _))| (u64::from(s.z.to_bits()) << 32) | i as u64),
         );
         radix_sort_high_word(&mut self.order, &mut self.scratch);
         self.sorted.clear();
@@ -78,7 +86,7 @@ impl TileBins {
             .par_extend(self.order.par_iter().map(|&k| splats[k as u32 as usize]));
         self.rects.clear();
         self.rects
-            .par_extend(self.sorted.par_iter().map(|s| s.tiles));
+            .par_extend(self.order.par_iter().map(|&k| tiles[k as u32 as usize]));
 
         // Bands of whole tile rows, each counted and scattered by one task that scans all
         // rects: no two tasks touch the same tile, so both passes are parallel and safe.
@@ -112,28 +120,28 @@ impl TileBins {
             self.offsets[t + 1] += self.offsets[t];
         }
         let total = self.offsets[n_tiles] as usize;
-        self.ranks.resize(total, 0);
+        self.ids.resize(total, 0);
         self.splats.resize(total, Splat2d::default());
         let band_entries: Vec<u32> = band_tiles
             .iter()
             .map(|&t| self.offsets[t as usize])
             .collect();
-        let (offsets, sorted) = (&self.offsets, &self.sorted);
-        split_runs(&mut self.ranks, &band_entries)
+        let (offsets, sorted, order) = (&self.offsets, &self.sorted, &self.order);
+        split_runs(&mut self.ids, &band_entries)
             .into_par_iter()
             .zip(split_runs(&mut self.splats, &band_entries))
             .zip(&bands)
-            .for_each(|((ranks, gathered), &(r0, r1))| {
+            .for_each(|((ids, gathered), &(r0, r1))| {
                 let base = offsets[r0 * tiles_x];
                 let mut cursor: Vec<u32> = offsets[r0 * tiles_x..r1 * tiles_x]
                     .iter()
                     .map(|o| o - base)
                     .collect();
-                for (rank, (&[x0, x1, y0, y1], s)) in rects.iter().zip(sorted).enumerate() {
+                for ((&[x0, x1, y0, y1], s), &key) in rects.iter().zip(sorted).zip(order) {
                     for ty in usize::from(y0).max(r0)..usize::from(y1).min(r1) {
                         let row = (ty - r0) * tiles_x;
                         for c in &mut cursor[row + usize::from(x0)..row + usize::from(x1)] {
-                            ranks[*c as usize] = rank as u32;
+                            ids[*c as usize] = key as u32;
                             gathered[*c as usize] = *s;
                             *c += 1;
                         }
@@ -145,11 +153,6 @@ impl TileBins {
     /// Tile t's depth-sorted splats.
     pub fn tile(&self, t: usize) -> &[Splat2d] {
         &self.splats[self.offsets[t] as usize..self.offsets[t + 1] as usize]
-    }
-
-    /// The index of the Gaussian of depth rank `rank`.
-    pub fn gaussian(&self, rank: u32) -> usize {
-        self.order[rank as usize] as u32 as usize
     }
 }
 

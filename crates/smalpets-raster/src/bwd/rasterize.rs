@@ -7,7 +7,8 @@
 //! (`IsectGrad`), the caller sums them per Gaussian in a fixed order.
 //! **Vectorisation:** rows of 16 lanes as in the forward (same `e` and α expressions, so
 //! the drawn set is identical); a Gaussian's gradient sums stay in 7 lane registers over
-//! all of its rows in the tile and are reduced once.
+//! all of its rows in the tile and are reduced once, all ten sums in one shuffle tree
+//! (`lane_sums`). Rows past the last entry drawn in them are skipped.
 //!
 //! Per pixel, with T⁻ᵢ the transmittance in front of i and Sᵢ = Σ_{j>i} wⱼcⱼ + T_final·bg:
 //! ∂C/∂αᵢ = cᵢT⁻ᵢ − Sᵢ/(1−αᵢ), ∂A/∂αᵢ = T_final/(1−αᵢ) for A = 1 − T_final. All image
@@ -16,8 +17,9 @@
 
 use crate::fast_exp;
 use crate::project::Splat2d;
-use crate::rasterize::{ALPHA_MAX, Rows, TILE, TilePixels, hsum, lane_x, splat_rows};
+use crate::rasterize::{ALPHA_MAX, Rows, TILE, TilePixels, lane_x, splat_rows};
 use multiversion::multiversion;
+use multiversion::target::match_target;
 
 /// A tile's image gradients, prepared by the caller: `v` on colour, `v_depth` on the
 /// accumulated depth Σ wᵢ zᵢ, and the initial Q = T_final·(v·bg − v_alpha).
@@ -56,7 +58,9 @@ pub(crate) fn backward_tile<const DEPTH: bool>(
     grads: &mut TileGrads,
     out: &mut [IsectGrad],
 ) {
-    let end = saved.last.iter().flatten().copied().max().unwrap_or(0) as usize;
+    // Per row, the count up to the last entry drawn anywhere in it: rows past it are skipped.
+    let row_end = saved.last.map(|row| row.into_iter().max().unwrap_or(0));
+    let end = row_end.iter().copied().max().unwrap_or(0) as usize;
     let px = lane_x(x0);
     out[end..].fill([0.0; 10]);
     let mut t = saved.t;
@@ -78,6 +82,9 @@ pub(crate) fn backward_tile<const DEPTH: bool>(
         } = *s;
         let mut acc = [[0.0f32; TILE]; 7];
         for row in splat_rows(s, y0) {
+            if kk >= row_end[row] {
+                continue;
+            }
             let dy = (y0 + row as u32) as f32 + 0.5 - my;
             let bq = nb * dy;
             let cq = nc * dy * dy + ln_o;
@@ -132,12 +139,13 @@ pub(crate) fn backward_tile<const DEPTH: bool>(
             ve_dx2[l] = s_ve[l] * dx * dx;
             ve_dxdy[l] = s_vedy[l] * dx;
         }
-        let ve = hsum(s_ve);
-        let ve_dx = hsum(&ve_dx);
-        let ve_dy = hsum(s_vedy);
-        let ve_dx2 = hsum(&ve_dx2);
-        let ve_dxdy = hsum(&ve_dxdy);
-        let ve_dy2 = hsum(s_vedy2);
+        let rows = [
+            *s_ve, ve_dx, *s_vedy, ve_dx2, ve_dxdy, *s_vedy2, *s_r, *s_g, *s_b, *s_z,
+        ];
+        let [ve, ve_dx, ve_dy, ve_dx2, ve_dxdy, ve_dy2, sr, sg, sb, sz] = match_target! {
+            "x86_64+avx512f" => lane_sums_avx512(&rows),
+            _ => lane_sums(&rows),
+        };
         // Back to the natural conic (the splat stores it scaled by log₂e).
         const LN_2: f32 = std::f32::consts::LN_2;
         let (a, b, c) = (-2.0 * LN_2 * na, -LN_2 * nb, -2.0 * LN_2 * nc);
@@ -148,10 +156,112 @@ pub(crate) fn backward_tile<const DEPTH: bool>(
             -ve_dxdy,
             -0.5 * ve_dy2,
             ve,
-            hsum(s_r),
-            hsum(s_g),
-            hsum(s_b),
-            hsum(s_z),
+            sr,
+            sg,
+            sb,
+            sz,
         ];
+    }
+}
+
+/// One level of a pairwise lane-sum tree over two rows: every group of 2W lanes of `a`
+/// and of `b` is halved (lane k plus lane k + W), and the halves interleave, a's then b's.
+/// Portable code on fixed lane positions (LLVM turns it into shuffles, if not the best).
+#[inline(always)]
+fn fold<const W: usize>(a: &[f32; TILE], b: &[f32; TILE]) -> [f32; TILE] {
+    std::array::from_fn(|i| {
+        let (j, k) = (i / (2 * W), i % (2 * W));
+        let src = if k < W { a } else { b };
+        let base = 2 * W * j + k % W;
+        src[base] + src[base + W]
+    })
+}
+
+/// The lane sums of ten rows, each by the fixed tree (l, l + 8), (l, l + 4), (l, l + 2),
+/// (l, l + 1) — deterministic — but all rows at once: eleven shuffle-and-adds instead of
+/// ten separate horizontal sums.
+#[inline(always)]
+fn lane_sums(v: &[[f32; TILE]; 10]) -> [f32; 10] {
+    let z = [0.0; TILE];
+    let l1: [[f32; TILE]; 5] = std::array::from_fn(|p| fold::<8>(&v[2 * p], &v[2 * p + 1]));
+    let l2 = [
+        fold::<4>(&l1[0], &l1[1]),
+        fold::<4>(&l1[2], &l1[3]),
+        fold::<4>(&l1[4], &z),
+    ];
+    let l3 = [fold::<2>(&l2[0], &l2[1]), fold::<2>(&l2[2], &z)];
+    let s = fold::<1>(&l3[0], &l3[1]);
+    // Where each row's sum ends up (follow the interleaving through the four levels).
+    [0, 8, 4, 12, 2, 10, 6, 14, 1, 9].map(|l| s[l])
+}
+
+/// [`lane_sums`] in AVX-512 shuffles (LLVM does not find them for the portable code):
+/// the same tree, so bit-identical results. Each level halves the lane groups of two
+/// rows with one shuffle pair and an add: 128-bit lanes (`shuffle_f32x4`) for the first
+/// two levels, within 128-bit lanes (`shuffle_ps`) for the last two.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn lane_sums_avx512(v: &[[f32; TILE]; 10]) -> [f32; 10] {
+    use std::arch::x86_64::*;
+    // SAFETY: `__m512` is 16 f32 lanes in memory order, the layout of `[f32; 16]`.
+    let x: [__m512; 10] = unsafe { std::mem::transmute(*v) };
+    let z = _mm512_setzero_ps();
+    let mut l1 = [z; 5];
+    for p in 0..5 {
+        let (a, b) = (x[2 * p], x[2 * p + 1]);
+        // [a₀₋₇ + a₈₋₁₅ | b₀₋₇ + b₈₋₁₅]
+        l1[p] = _mm512_add_ps(
+            _mm512_shuffle_f32x4::<0x44>(a, b),
+            _mm512_shuffle_f32x4::<0xEE>(a, b),
+        );
+    }
+    let fold4 = |a, b| {
+        _mm512_add_ps(
+            _mm512_shuffle_f32x4::<0x88>(a, b),
+            _mm512_shuffle_f32x4::<0xDD>(a, b),
+        )
+    };
+    // 128-bit lane k of these holds row 4·i + k's four partial sums (rows 10, 11 are 0).
+    let l2 = [fold4(l1[0], l1[1]), fold4(l1[2], l1[3]), fold4(l1[4], z)];
+    let l3 = [
+        _mm512_add_ps(
+            _mm512_shuffle_ps::<0x44>(l2[0], l2[1]),
+            _mm512_shuffle_ps::<0xEE>(l2[0], l2[1]),
+        ),
+        _mm512_add_ps(
+            _mm512_shuffle_ps::<0x44>(l2[2], z),
+            _mm512_shuffle_ps::<0xEE>(l2[2], z),
+        ),
+    ];
+    let s = _mm512_add_ps(
+        _mm512_shuffle_ps::<0x88>(l3[0], l3[1]),
+        _mm512_shuffle_ps::<0xDD>(l3[0], l3[1]),
+    );
+    // SAFETY: as above.
+    let s: [f32; TILE] = unsafe { std::mem::transmute(s) };
+    [0, 4, 8, 12, 1, 5, 9, 13, 2, 6].map(|l| s[l])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lane_sums_match_a_pairwise_sum_of_each_row() {
+        let mut rng = smalpets_core::rng::seeded(3);
+        use smalpets_core::rng::Rng;
+        let v: [[f32; TILE]; 10] =
+            std::array::from_fn(|_| std::array::from_fn(|_| rng.random_range(-1.0..1.0f32)));
+        let pairwise = |a: &[f32; TILE]| {
+            let b: [f32; 8] = std::array::from_fn(|i| a[i] + a[i + 8]);
+            let c: [f32; 4] = std::array::from_fn(|i| b[i] + b[i + 4]);
+            (c[0] + c[2]) + (c[1] + c[3])
+        };
+        assert_eq!(lane_sums(&v), v.map(|r| pairwise(&r)));
+        #[cfg(target_arch = "x86_64")]
+        if is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F.
+            assert_eq!(unsafe { lane_sums_avx512(&v) }, lane_sums(&v));
+        }
     }
 }

@@ -5,7 +5,7 @@ use crate::sh::{basis, basis_grad};
 /// Given `v_colour` on the pre-clamp colour of one Gaussian, writes `∂L/∂sh` into `v_sh`
 /// (that Gaussian's block, first `(degree+1)²` coefficients) and returns `∂L/∂dir`
 /// (for the unnormalised basis polynomials; zero at degree 0).
-#[inline]
+#[inline(always)]
 pub(crate) fn colour_vjp(
     degree: usize,
     sh: &[f32],

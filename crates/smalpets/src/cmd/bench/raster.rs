@@ -80,13 +80,8 @@ pub fn run(a: RasterArgs) -> anyhow::Result<()> {
             // L1 = mean |I − target|; its gradient is sign(I − target) / len.
             let scale = 1.0 / target.len() as f32;
             for ((v, x), t) in v_rgb.iter_mut().zip(&out.rgb).zip(&target) {
-                *v = if x > t {
-                    scale
-                } else if x < t {
-                    -scale
-                } else {
-                    0.0
-                };
+                // Branch-free, so it vectorises.
+                *v = scale * (f32::from(u8::from(x > t)) - f32::from(u8::from(x < t)));
             }
             let grads = r
                 .backward(
