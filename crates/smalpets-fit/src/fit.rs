@@ -14,7 +14,7 @@ use crate::body::Body;
 use crate::data::TrainData;
 use crate::options::FitOptions;
 use crate::photo_step::{PhotoStep, Quality};
-use crate::register::{Registration, register, silhouette_iou};
+use crate::register::{Registration, StartPose, register, register_known, silhouette_iou};
 use crate::{stage1, stage2};
 
 /// A progress event for the caller's display.
@@ -164,6 +164,34 @@ pub fn fit(
     checkpoint: Option<&CheckpointSpec>,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<FitOutcome, crate::FitError> {
+    let start = BodyStart::Search(Vec::new());
+    fit_from(model, data, opts, family, &start, checkpoint, progress)
+}
+
+/// What is known of the body before the fit starts.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BodyStart {
+    /// Nothing: registration searches orientations from each of these poses (none: the
+    /// rest pose alone).
+    Search(Vec<StartPose>),
+    /// Body parameters in the dataset's frame: the body the asset was made from, as a
+    /// photo proxy is. The fit takes that body as registered and holds it fixed: the
+    /// views show exactly that body, so there is nothing for it to learn, and the
+    /// Gaussians' photometric pull on an unconstrained body only moves it off its
+    /// silhouette (measured on a photo proxy, `fast`: body IoU 0.96 → 0.83).
+    Known(BodyParams),
+}
+
+/// [`fit`], starting from what `start` says of the body.
+pub fn fit_from(
+    model: &BodyModel,
+    data: &TrainData,
+    opts: &FitOptions,
+    family: Option<&str>,
+    start: &BodyStart,
+    checkpoint: Option<&CheckpointSpec>,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<FitOutcome, crate::FitError> {
     if data.train.is_empty() {
         return Err(crate::FitError::NoTrainViews);
     }
@@ -171,14 +199,15 @@ pub fn fit(
         Some(spec) => load_checkpoint(spec, opts, family)?,
         None => None,
     };
-    let registration = match &resumed {
-        Some(c) => c.registration.clone(),
-        None => {
+    let registration = match (&resumed, start) {
+        (Some(c), _) => c.registration.clone(),
+        (None, BodyStart::Known(p)) => register_known(model, data, p.clone())?,
+        (None, BodyStart::Search(poses)) => {
             let betas0 = family
                 .and_then(|f| model.family(f))
                 .map(|f| f.mean.clone())
                 .unwrap_or_default();
-            register(model, data, &betas0, 150)?
+            register(model, data, &betas0, poses, 150)?
         }
     };
     progress(Progress {
@@ -202,6 +231,7 @@ pub fn fit(
         &opts.pose_subset,
         family,
     )?;
+    body.learn_shape = !matches!(start, BodyStart::Known(_));
     let save = |body: &Body<'_>,
                 state: StageState,
                 next_iter: usize,

@@ -5,9 +5,11 @@
 //! 2. All 24 axis-aligned orientations of the body are tried; for each, scale and
 //!    translation match the second moments of the hull's surface, and the symmetric
 //!    chamfer distance between body vertices and hull surface scores it.
-//! 3. The best orientation is refined together with scale, translation, β (pulled to
-//!    the family mean) and θ (pulled to zero) by gradient descent on the chamfer
-//!    distance, through LBS.
+//!    This is done for the rest pose and for each starting pose the caller gives
+//!    (sitting, lying: a standing body explains a sitting animal best upside down).
+//! 3. Each start's best orientation is refined together with scale, translation, β
+//!    (pulled to the family mean) and θ (pulled to the start pose) by gradient descent
+//!    on the chamfer distance, through LBS; the lowest refined chamfer wins.
 //! 4. Quality: the silhouette IoU of the fitted body against the masks of held-out views;
 //!    a low IoU (a non-quadruped, a broken mask) is reported, not hidden.
 
@@ -28,6 +30,9 @@ pub struct Registration {
     pub params: BodyParams,
     /// The chosen axis-aligned orientation, as a readable rotation matrix (rows).
     pub orientation: [[i8; 3]; 3],
+    /// The start pose the registration came from (a name of `starts`, `stand` for the
+    /// rest pose, `known` for a body given by the caller).
+    pub start_pose: String,
     /// Chamfer distance (RMS, scene units) after the orientation search and after
     /// refinement.
     pub chamfer_search: f32,
@@ -112,13 +117,8 @@ fn chamfer(
     total
 }
 
-/// Registers `model` to the dataset. `betas` is the starting shape (a family mean).
-pub fn register(
-    model: &BodyModel,
-    data: &TrainData,
-    betas: &[f32],
-    refine_iters: usize,
-) -> Result<Registration, crate::FitError> {
+/// The visual hull's surface of the training masks, with its search tree.
+fn target_hull(data: &TrainData) -> Result<(Vec<Vec3>, kiddo::KdTree<f32, 3>), crate::FitError> {
     let views: Vec<Silhouette<'_>> = data
         .train
         .iter()
@@ -131,34 +131,151 @@ pub fn register(
     if hull.surface.len() < 20 {
         return Err(crate::FitError::NoForeground);
     }
-    let hull_tree = tree(&hull.surface);
-    let (hc, hs) = centroid_and_spread(&hull.surface);
+    let t = tree(&hull.surface);
+    Ok((hull.surface, t))
+}
 
-    let mut params = BodyParams::zeros(model);
-    params.betas[..betas.len().min(model.num_betas())]
-        .copy_from_slice(&betas[..betas.len().min(model.num_betas())]);
+/// The registration of a body already known to sit where the asset is (the body a
+/// photo proxy was made from, in the dataset's frame): no search, no refinement — the
+/// chamfer pull to a rest pose would undo a pose the photo showed. Scored like
+/// [`register`]; `orientation` is the nearest axis-aligned rotation to its global one.
+pub fn register_known(
+    model: &BodyModel,
+    data: &TrainData,
+    params: BodyParams,
+) -> Result<Registration, crate::FitError> {
+    let (hull, hull_tree) = target_hull(data)?;
+    let verts = Lbs::new().forward(model, &params)?.verts.clone();
+    let c = chamfer(&to_points(&verts), &hull, &hull_tree, None).sqrt();
+    let iou = silhouette_iou(model, &verts, data);
+    let rot = Mat3::from_quat(Quat::from_scaled_axis(Vec3::from(params.global_orient)));
+    Ok(Registration {
+        params,
+        orientation: std::array::from_fn(|i| std::array::from_fn(|j| rot.col(j)[i].round() as i8)),
+        start_pose: "known".into(),
+        chamfer_search: c,
+        chamfer_refined: c,
+        iou,
+        poor_fit: iou < POOR_IOU,
+    })
+}
+
+/// A pose registration may start from: animals are captured sitting and lying as often
+/// as standing, and a standing body explains a sitting one best upside down.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StartPose {
+    pub name: String,
+    /// θ, `3 × joints`.
+    pub pose: Vec<f32>,
+}
+
+/// One orientation-search result: a start pose at its best axis-aligned rotation.
+struct Candidate {
+    chamfer: f32,
+    rot: Mat3,
+    params: BodyParams,
+    start: usize,
+}
+
+/// Registers `model` to the dataset. `betas` is the starting shape (a family mean);
+/// `starts` are the poses tried (none, or none for this model: the rest pose alone). Each start is searched
+/// over the 24 orientations and refined at its best one; the lowest refined chamfer
+/// wins.
+pub fn register(
+    model: &BodyModel,
+    data: &TrainData,
+    betas: &[f32],
+    starts: &[StartPose],
+    refine_iters: usize,
+) -> Result<Registration, crate::FitError> {
+    let (hull, hull_tree) = target_hull(data)?;
+    let (hc, hs) = centroid_and_spread(&hull);
+
+    let mut base = BodyParams::zeros(model);
+    let nb = betas.len().min(model.num_betas());
+    base.betas[..nb].copy_from_slice(&betas[..nb]);
+    let rest = [StartPose {
+        name: "stand".into(),
+        pose: base.pose.clone(),
+    }];
+    let mut starts: Vec<&StartPose> = starts
+        .iter()
+        .filter(|s| s.pose.len() == base.pose.len())
+        .collect();
+    if starts.is_empty() {
+        starts.extend(&rest);
+    }
     let mut lbs = Lbs::new();
-    let rest = to_points(&lbs.forward(model, &params)?.verts);
-    let (bc, bs) = centroid_and_spread(&rest);
 
-    // 2. Orientation search.
-    let mut best = (f32::INFINITY, Mat3::IDENTITY);
-    for r in axis_rotations() {
+    // 2. Orientation search, per start pose.
+    let mut candidates = Vec::new();
+    for (k, start) in starts.iter().enumerate() {
+        let mut params = base.clone();
+        params.pose.clone_from(&start.pose);
+        let posed = to_points(&lbs.forward(model, &params)?.verts);
+        let (bc, bs) = centroid_and_spread(&posed);
         let s = hs / bs;
-        let placed: Vec<Vec3> = rest.iter().map(|p| hc + s * (r * (*p - bc))).collect();
-        let c = chamfer(&placed, &hull.surface, &hull_tree, None);
-        if c < best.0 {
-            best = (c, r);
+        let mut best = (f32::INFINITY, Mat3::IDENTITY);
+        for r in axis_rotations() {
+            let placed: Vec<Vec3> = posed.iter().map(|p| hc + s * (r * (*p - bc))).collect();
+            let c = chamfer(&placed, &hull, &hull_tree, None);
+            if c < best.0 {
+                best = (c, r);
+            }
+        }
+        let (chamfer, rot) = best;
+        let (axis, angle) = Quat::from_mat3(&rot).to_axis_angle();
+        params.global_orient = (axis * angle).to_array();
+        params.scale = s;
+        params.transl = (hc - s * (rot * bc)).to_array();
+        candidates.push(Candidate {
+            chamfer,
+            rot,
+            params,
+            start: k,
+        });
+    }
+
+    // 3. Refinement of each start through LBS; the best refined fit is kept.
+    let mut chosen: Option<(f32, Candidate)> = None;
+    for mut c in candidates {
+        let pose0 = starts[c.start].pose.clone();
+        let refined = refine(model, &mut lbs, &mut c.params, &pose0, (&hull, &hull_tree), hs, refine_iters)?
+            .unwrap_or(c.chamfer);
+        if chosen.as_ref().is_none_or(|(best, _)| refined < *best) {
+            chosen = Some((refined, c));
         }
     }
-    let (chamfer_search, rot) = best;
-    let s = hs / bs;
-    let (axis, angle) = Quat::from_mat3(&rot).to_axis_angle();
-    params.global_orient = (axis * angle).to_array();
-    params.scale = s;
-    params.transl = (hc - s * (rot * bc)).to_array();
+    let (chamfer_refined, c) = chosen.expect("there is always a start pose");
 
-    // 3. Refinement through LBS.
+    // 4. Quality on held-out views.
+    let verts = lbs.forward(model, &c.params)?.verts.clone();
+    let iou = silhouette_iou(model, &verts, data);
+    let rot = c.rot;
+    let orientation = std::array::from_fn(|i| std::array::from_fn(|j| rot.col(j)[i].round() as i8));
+    Ok(Registration {
+        params: c.params,
+        orientation,
+        start_pose: starts[c.start].name.clone(),
+        chamfer_search: c.chamfer.sqrt(),
+        chamfer_refined: chamfer_refined.sqrt(),
+        iou,
+        poor_fit: iou < POOR_IOU,
+    })
+}
+
+/// Gradient descent of scale, translation, orientation, β (pulled to its start) and θ
+/// (pulled to `pose0`, which keeps legs legs) on the chamfer distance to the hull.
+/// Returns the last chamfer (None without iterations).
+fn refine(
+    model: &BodyModel,
+    lbs: &mut Lbs,
+    params: &mut BodyParams,
+    pose0: &[f32],
+    (hull, hull_tree): (&[Vec3], &kiddo::KdTree<f32, 3>),
+    hull_spread: f32,
+    iters: usize,
+) -> Result<Option<f32>, crate::FitError> {
     let mut adam = Adam::new(
         AdamConfig {
             eps: 1e-8,
@@ -174,19 +291,18 @@ pub fn register(
     );
     let mut grads = ParamGrads::default();
     let beta0 = params.betas.clone();
-    let mut chamfer_refined = chamfer_search;
-    for _ in 0..refine_iters {
-        let posed = to_points(&lbs.forward(model, &params)?.verts);
+    let scale2 = (hull_spread * hull_spread).max(1e-6);
+    let mut last = None;
+    for _ in 0..iters {
+        let posed = to_points(&lbs.forward(model, params)?.verts);
         let mut v = vec![0.0f32; posed.len() * 3];
-        chamfer_refined = chamfer(&posed, &hull.surface, &hull_tree, Some(&mut v));
+        last = Some(chamfer(&posed, hull, hull_tree, Some(&mut v)));
         lbs.backward(model, &v, None, &mut grads);
-        // Priors: β near the family mean, θ near the rest pose (keeps legs legs).
-        let scale2 = (hs * hs).max(1e-6);
         for (g, (b, b0)) in grads.betas.iter_mut().zip(params.betas.iter().zip(&beta0)) {
             *g += 1e-2 * scale2 * 2.0 * (b - b0);
         }
-        for (g, th) in grads.pose.iter_mut().zip(&params.pose) {
-            *g += 5e-2 * scale2 * 2.0 * th;
+        for (g, (th, th0)) in grads.pose.iter_mut().zip(params.pose.iter().zip(pose0)) {
+            *g += 5e-2 * scale2 * 2.0 * (th - th0);
         }
         adam.step(
             &mut [
@@ -206,19 +322,7 @@ pub fn register(
         );
         params.scale = params.scale.max(1e-3);
     }
-
-    // 4. Quality on held-out views.
-    let verts = lbs.forward(model, &params)?.verts.clone();
-    let iou = silhouette_iou(model, &verts, data);
-    let orientation = std::array::from_fn(|i| std::array::from_fn(|j| rot.col(j)[i].round() as i8));
-    Ok(Registration {
-        params,
-        orientation,
-        chamfer_search: chamfer_search.sqrt(),
-        chamfer_refined: chamfer_refined.sqrt(),
-        iou,
-        poor_fit: iou < POOR_IOU,
-    })
+    Ok(last)
 }
 
 /// Mean IoU between the body's silhouette (software-rendered) and the masks of the

@@ -30,6 +30,9 @@ pub struct Proxy {
     /// The body's global transform of the fit: photo camera space from the proxy's
     /// frame (exact for the fitted pose; for a canonical proxy, the frame it stands in).
     pub camera_from_proxy: Affine3A,
+    /// The parameters `verts` were posed with before subdivision (no global transform):
+    /// the body a fit on the proxy can start from ([`moved`] takes it into another frame).
+    pub params: BodyParams,
     pub texture: VertexTexture,
 }
 
@@ -40,6 +43,19 @@ pub fn global_transform(p: &BodyParams) -> Affine3A {
         Quat::from_scaled_axis(Vec3::from(p.global_orient)),
         Vec3::from(p.transl),
     )
+}
+
+/// `p` with its global transform composed after the similarity `m` (rotation, uniform
+/// scale, shift): the body LBS then poses is `m` applied to the body of `p`.
+pub fn moved(p: &BodyParams, m: Affine3A) -> BodyParams {
+    let (scale, rot, shift) = m.to_scale_rotation_translation();
+    let r0 = Quat::from_scaled_axis(Vec3::from(p.global_orient));
+    BodyParams {
+        global_orient: (rot * r0).to_scaled_axis().to_array(),
+        scale: scale.x * p.scale,
+        transl: (scale.x * (rot * Vec3::from(p.transl)) + shift).to_array(),
+        ..p.clone()
+    }
 }
 
 /// Builds the proxy of `fit` (seen by `camera` in `photo`, foreground `mask`), with
@@ -78,6 +94,7 @@ pub fn build_proxy(
             .map(|c| [c[0], c[1], c[2], 1.0])
             .collect(),
         camera_from_proxy: global_transform(&fit.params),
+        params: local,
         texture,
     })
 }
@@ -106,6 +123,33 @@ mod tests {
         for i in [0, 100, 2000] {
             let a = m.transform_point3(Vec3::from_slice(&rest[3 * i..3 * i + 3]));
             assert!((a - Vec3::from_slice(&posed[3 * i..3 * i + 3])).length() < 1e-4);
+        }
+    }
+
+    #[test]
+    fn a_moved_body_is_the_body_moved() {
+        let model = smalpets_smal::quadruped::builtin();
+        let mut p = BodyParams {
+            global_orient: [0.3, -1.2, 0.4],
+            transl: [0.5, -0.2, 3.0],
+            scale: 1.3,
+            ..BodyParams::zeros(model)
+        };
+        p.pose[3 * 5 + 1] = 0.7;
+        let m = Affine3A::from_scale_rotation_translation(
+            Vec3::splat(0.4),
+            Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2) * Quat::from_rotation_z(0.5),
+            Vec3::new(0.1, 2.0, -0.3),
+        );
+        let body = Lbs::new().forward(model, &p).unwrap().verts.clone();
+        let moved_body = Lbs::new()
+            .forward(model, &moved(&p, m))
+            .unwrap()
+            .verts
+            .clone();
+        for i in [0, 100, 2000] {
+            let a = m.transform_point3(Vec3::from_slice(&body[3 * i..3 * i + 3]));
+            assert!((a - Vec3::from_slice(&moved_body[3 * i..3 * i + 3])).length() < 1e-4);
         }
     }
 }

@@ -2,11 +2,14 @@
 //! fast`: every output of the photo path is written and the fitted body covers the
 //! dog's silhouette.
 //!
-//! Threshold: the body-fit IoU (`photo.iou`) must exceed 0.75 — measured 0.959 (release,
-//! 2026-12-14). The avatar rendered at the input view is only smoke-checked (> 0.6,
-//! measured 0.637) until the pipeline's registration starts from the photo fit.
-//! A body that found the dog but not its pose (the start of the fit, or a wrong
-//! heading) stays under 0.6, and the pipeline registration flags below 0.6 as a poor fit.
+//! Thresholds: the body-fit IoU (`photo.iou`) must exceed 0.75 — measured 0.956
+//! (release, 2026-12-14). At the input camera, the proxy as the views step imports it
+//! must land on the mask (IoU > 0.9, measured 0.977; this checks the frames between
+//! the proxy, its views dataset and the photo camera), and the avatar trained on
+//! it must too (IoU > 0.85, measured 0.910) with PSNR in the mask above 12 dB (measured
+//! 15.0; the `fast` avatar is trained at 64 px). Both are scored in the dog's box at
+//! the training resolution. Before the fit kept the photo's body (it registered one
+//! from scratch, and Stage I moved it) the avatar reached 0.64 (whole frame, 512 px).
 
 use std::process::Command;
 
@@ -40,15 +43,28 @@ fn fast_fit_of_the_cartoon_dog_photo() {
         serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
     let p = &report["photo"];
     let iou = p["iou"].as_f64().unwrap();
-    let avatar_iou = p["avatar_at_input_view"]["iou"].as_f64().unwrap();
+    let at_input = |what: &str, key: &str| p[what][key].as_f64().unwrap();
+    let (proxy_iou, avatar_iou) = (
+        at_input("proxy_at_input_view", "iou"),
+        at_input("avatar_at_input_view", "iou"),
+    );
+    let psnr = at_input("avatar_at_input_view", "psnr_in_mask");
     eprintln!(
-        "body IoU {iou:.3}, avatar IoU {avatar_iou:.3}, PSNR in mask {:.2} dB",
-        p["avatar_at_input_view"]["psnr_in_mask"]
+        "body IoU {iou:.3}, proxy IoU {proxy_iou:.3}, avatar IoU {avatar_iou:.3}, PSNR in mask {psnr:.2} dB"
     );
     assert!(iou > 0.75, "photo.iou {iou}");
     assert!(
-        avatar_iou > 0.6,
+        proxy_iou > 0.9,
+        "the proxy seen from the photo's camera: IoU {proxy_iou}"
+    );
+    assert!(
+        avatar_iou > 0.85,
         "the avatar seen from the photo's camera: IoU {avatar_iou}"
+    );
+    assert!(psnr > 12.0, "the avatar's PSNR in the mask: {psnr} dB");
+    assert_eq!(
+        report["registration"]["iou"], report["final_body_iou"],
+        "the fit kept the photo's body"
     );
     assert_eq!(p["foreground"], "Alpha");
     assert!(

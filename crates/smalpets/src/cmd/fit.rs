@@ -14,8 +14,10 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{Value, json};
 use smalpets_core::atomic::StagedDir;
 use smalpets_fit::data::TrainData;
-use smalpets_fit::fit::{CheckpointSpec, FitOutcome, Progress, fit};
+use smalpets_fit::fit::{BodyStart, CheckpointSpec, FitOutcome, Progress, fit_from};
 use smalpets_fit::options::{FitOptions, Preset};
+use smalpets_fit::register::StartPose;
+use smalpets_photo::silhouette_fit::hypotheses::{START_POSES, start_pose};
 use smalpets_raster::{Rasterizer, RenderOptions};
 use smalpets_rig::avatar::{Avatar, ModelId};
 use smalpets_rig::skinning::FaceSkinning;
@@ -183,12 +185,31 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     // Said once the checkpoint has been read (at the first progress event), so a bad
     // checkpoint gives the error alone.
     let mut announce = a.resume && !a.quiet && checkpoint.path.exists();
+    // A photo's proxy is the body fitted to the photo: the fit keeps that body. Other
+    // assets are registered from the photo fit's starting poses (standing, sitting,
+    // lying).
+    let start = match photo.as_ref().zip(ds.normalized_from_asset) {
+        Some((p, m)) => BodyStart::Known(p.initial_body(m)),
+        None => BodyStart::Search(
+            START_POSES
+                .iter()
+                .filter_map(|&name| {
+                    let pose = start_pose(&model, name)?;
+                    Some(StartPose {
+                        name: name.into(),
+                        pose,
+                    })
+                })
+                .collect(),
+        ),
+    };
     let mut show = Display::new(a.quiet, a.json);
-    let out = fit(
+    let out = fit_from(
         &model,
         &data,
         &opts,
         Some(&a.family),
+        &start,
         Some(&checkpoint),
         &mut |p| {
             if std::mem::take(&mut announce) {
@@ -201,8 +222,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let reg = &out.report.registration;
     if !a.quiet {
         eprintln!(
-            "registration: orientation {:?}, silhouette IoU {:.3}{}",
+            "registration: orientation {:?} from the {} pose, silhouette IoU {:.3}{}",
             reg.orientation,
+            reg.start_pose,
             reg.iou,
             if reg.poor_fit {
                 " — POOR FIT: is this a quadruped? check preview.png"
@@ -247,7 +269,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     // The fit's memory high-water mark (training is over; the preview adds little).
     report["peak_rss_mb"] = json!(super::bench::peak_rss_mb());
     if let Some(p) = photo {
-        report["photo"] = photo::finish(p, ds.normalized_from_asset, &out.stage2, &root)?;
+        report["photo"] = photo::finish(
+            p,
+            ds.normalized_from_asset,
+            &out.stage2,
+            opts.image_size,
+            &root,
+        )?;
     }
     let text = serde_json::to_string_pretty(&report).expect("report serialises");
     smalpets_core::atomic::write_atomic(root.join("report.json"), text.as_bytes())?;

@@ -3,14 +3,15 @@
 //! fitted to its silhouette, the photo painted onto that body as `proxy.glb`; the fit
 //! then continues on the proxy as `smalpets fit --asset proxy.glb` would, except that
 //! the proxy's up and forward axes are known, not guessed (a sitting or lying body
-//! fools the guess). At
-//! the end the avatar is rendered back through the photo's camera and scored against
-//! the photo.
+//! fools the guess), and its body is known too: the fit keeps the photo's body
+//! ([`Prepared::initial_body`]) instead of registering one. At the end the avatar and
+//! the proxy are rendered back through the photo's camera and scored against the
+//! photo.
 //!
 //! Extra outputs: `mask.png` (the foreground), `fit.png` (the fitted body over the
-//! photo, the mask's outline in red), `proxy.glb`, `photo_view.png` (photo | avatar at
-//! the input camera), `turntable.png` (eight views around the avatar) and the `photo`
-//! object of `report.json`.
+//! photo, the mask's outline in red), `proxy.glb`, `photo_view.png` (photo | proxy |
+//! avatar at the input camera, in the animal's box), `turntable.png` (eight views
+//! around the avatar) and the `photo` object of `report.json`.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -23,14 +24,15 @@ use smalpets_core::camera::{Camera, Intrinsics};
 use smalpets_photo::camera::{at_resolution, photo_camera};
 use smalpets_photo::keypoints::read_keypoints;
 use smalpets_photo::overlay::{fit_overlay, mask_iou, score_view};
-use smalpets_photo::proxy::{Proxy, build_proxy};
+use smalpets_photo::proxy::{Proxy, build_proxy, moved};
 use smalpets_photo::segment::{Rect, foreground};
 use smalpets_photo::silhouette_fit::{FitSchedule, fit_body};
 use smalpets_raster::{Rasterizer, RenderOptions};
-use smalpets_smal::BodyModel;
+use smalpets_smal::{BodyModel, BodyParams};
 use smalpets_splat::Gaussians;
+use smalpets_views::dataset::{render_view, transformed};
 use smalpets_views::orient::SignedAxis;
-use smalpets_views::{Lighting, Mesh, MeshRenderOptions, render_mesh};
+use smalpets_views::{AssetContent, Lighting, Mesh, MeshRenderOptions, load_asset, render_mesh};
 
 use crate::cmd::model::mesh_out::write_coloured_glb;
 use crate::cmd::model::render::write_png;
@@ -43,7 +45,7 @@ pub const PROXY_FORWARD: SignedAxis = SignedAxis::new(0, true);
 /// Subdivision levels of the proxy: two bring the built-in body's faces to about a
 /// pixel of a 500 px photo.
 const PROXY_LEVELS: usize = 2;
-/// Longest side of the renders that score the avatar against the photo.
+/// Longest side of the body-fit score (whole photo) and of `photo_view.png` (the animal's box).
 const SCORE_SIZE: u32 = 512;
 
 /// The photo input of `smalpets fit`.
@@ -237,52 +239,172 @@ fn render_body(verts: &[f32], faces: &[[u32; 3]], camera: &Camera) -> RgbaImage 
     render_mesh(&mesh, camera, &opts)
 }
 
-/// Scores the avatar's Gaussians (`avatar`, in the dataset's normalised frame) at the
-/// photo's camera, writes `photo_view.png` and `turntable.png`, and returns the
+/// The GLB writer turns the SMAL frame into glTF's y-up by a −90° node rotation about
+/// x; the views step imports the proxy with it applied.
+fn asset_from_proxy() -> Affine3A {
+    Affine3A::from_quat(Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2))
+}
+
+impl Prepared {
+    /// The body the proxy was made from, in the frame of its views dataset
+    /// (`normalized_from_asset`, recorded by the views step): the body the fit on the
+    /// proxy keeps, instead of registering one from scratch.
+    pub fn initial_body(&self, normalized_from_asset: Mat4) -> BodyParams {
+        let m = Affine3A::from_mat4(normalized_from_asset) * asset_from_proxy();
+        moved(&self.proxy.params, m)
+    }
+}
+
+/// The animal's box in the photo, `(x, y, w, h)`: the mask's bounding box grown by a
+/// tenth of its size on each side, within the photo.
+fn animal_box(mask: &GrayImage) -> (u32, u32, u32, u32) {
+    let (w, h) = mask.dimensions();
+    let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
+    for (x, y, p) in mask.enumerate_pixels() {
+        if p[0] >= 128 {
+            (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x + 1), y1.max(y + 1));
+        }
+    }
+    if x1 <= x0 || y1 <= y0 {
+        return (0, 0, w, h);
+    }
+    let (mx, my) = ((x1 - x0).div_ceil(10), (y1 - y0).div_ceil(10));
+    let (x0, y0) = (x0.saturating_sub(mx), y0.saturating_sub(my));
+    let (x1, y1) = ((x1 + mx).min(w), (y1 + my).min(h));
+    (x0, y0, x1 - x0, y1 - y0)
+}
+
+/// The photo, the proxy and the avatar through the photo's camera, cropped to the
+/// animal's box and scaled so its long side has `long_side` pixels: the photo and mask
+/// cropped and resized, the two renders as premultiplied RGB and coverage.
+struct InputView {
+    photo: RgbaImage,
+    mask: GrayImage,
+    proxy: (Vec<f32>, Vec<f32>),
+    avatar: (Vec<f32>, Vec<f32>),
+}
+
+impl InputView {
+    fn render(
+        prep: &Prepared,
+        proxy: &AssetContent,
+        avatar: &Gaussians,
+        camera_from_normalized: Affine3A,
+        long_side: u32,
+        raster: &mut Rasterizer,
+    ) -> anyhow::Result<Self> {
+        let (x0, y0, cw, ch) = animal_box(&prep.mask);
+        let s = long_side as f32 / cw.max(ch) as f32;
+        let (w, h) = (
+            ((cw as f32 * s).round() as u32).max(1),
+            ((ch as f32 * s).round() as u32).max(1),
+        );
+        let (sx, sy) = (w as f32 / cw as f32, h as f32 / ch as f32);
+        let k = &prep.camera.intrinsics;
+        let cam = Camera::new(
+            Intrinsics {
+                fx: k.fx * sx,
+                fy: k.fy * sy,
+                cx: (k.cx - x0 as f32) * sx,
+                cy: (k.cy - y0 as f32) * sy,
+                width: w,
+                height: h,
+            },
+            camera_from_normalized,
+        );
+        let f = image::imageops::FilterType::Triangle;
+        let photo = image::imageops::crop_imm(&prep.photo, x0, y0, cw, ch).to_image();
+        let photo = image::imageops::resize(&photo, w, h, f);
+        let mask = image::imageops::crop_imm(&prep.mask, x0, y0, cw, ch).to_image();
+        let mask = image::imageops::resize(&mask, w, h, f);
+        let img = render_view(proxy, &cam, &MeshRenderOptions::default(), &prep.proxy_path)?;
+        let alpha = |p: &image::Rgba<u8>| p[3] as f32 / 255.0;
+        let proxy = (
+            img.pixels()
+                .flat_map(|p| [0, 1, 2].map(|c| p[c] as f32 / 255.0 * alpha(p)))
+                .collect(),
+            img.pixels().map(alpha).collect(),
+        );
+        let out = raster.render(avatar, &cam, &RenderOptions::default())?;
+        Ok(Self {
+            photo,
+            mask,
+            proxy,
+            avatar: (out.rgb.clone(), out.alpha.clone()),
+        })
+    }
+
+    /// Photo | proxy | avatar, over white.
+    fn sheet(&self) -> RgbaImage {
+        let (w, h) = self.photo.dimensions();
+        let mut sheet = RgbaImage::from_pixel(3 * w, h, image::Rgba([255; 4]));
+        image::imageops::overlay(&mut sheet, &self.photo, 0, 0);
+        for (k, (rgb, alpha)) in [&self.proxy, &self.avatar].into_iter().enumerate() {
+            let img = over_white(rgb, alpha, w, h);
+            image::imageops::overlay(&mut sheet, &img, (k as i64 + 1) * w as i64, 0);
+        }
+        sheet
+    }
+}
+
+/// Scores the avatar's Gaussians (`avatar`, in the dataset's normalised frame) and the
+/// proxy (as the views step imported it) at the photo's camera, in the animal's box at
+/// `train_size` pixels (the long side of the avatar's training views, which the animal
+/// fills about as it fills its box: the resolution its Gaussians were made for; a
+/// small animal in a large photo is not scored on a handful of pixels). Writes
+/// `photo_view.png` (the same box at 512 px) and `turntable.png`, and returns the
 /// `photo` object of report.json.
 pub fn finish(
     prep: Prepared,
     normalized_from_asset: Option<Mat4>,
     avatar: &Gaussians,
+    train_size: u32,
     root: &Path,
 ) -> anyhow::Result<Value> {
-    let mut report = prep.report;
     let m = normalized_from_asset
         .context("the proxy's views dataset does not record its normalisation")?;
-    // The GLB writer turns the SMAL frame into glTF's y-up by a −90° node rotation
-    // about x; the views step then normalises the imported asset by `m`.
-    let asset_from_proxy = Affine3A::from_quat(Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2));
+    // The views step normalised the imported proxy by `m`.
     let camera_from_normalized = prep.proxy.camera_from_proxy
-        * asset_from_proxy.inverse()
+        * asset_from_proxy().inverse()
         * Affine3A::from_mat4(m.inverse());
-    let size = SCORE_SIZE.min(prep.photo.width().max(prep.photo.height()));
-    let cam = Camera {
-        camera_from_world: camera_from_normalized,
-        ..at_resolution(&prep.camera, size)
-    };
-    let (photo, mask) = resized(&prep.photo, &prep.mask, &cam);
-    let mut raster = Rasterizer::default();
-    let out = raster.render(avatar, &cam, &RenderOptions::default())?;
-    let score = score_view(&out.rgb, &out.alpha, &photo, &mask);
-    let (w, h) = (cam.width(), cam.height());
-    let mut sheet = RgbaImage::from_pixel(2 * w, h, image::Rgba([255; 4]));
-    image::imageops::overlay(&mut sheet, &photo, 0, 0);
-    image::imageops::overlay(
-        &mut sheet,
-        &over_white(&out.rgb, &out.alpha, w, h),
-        w as i64,
-        0,
+    let proxy = transformed(
+        &load_asset(&prep.proxy_path, &Default::default())?.content,
+        m,
     );
-    write_png(&root.join("photo_view.png"), &sheet)?;
+    let mut raster = Rasterizer::default();
+    let mut at = |size: u32| {
+        InputView::render(
+            &prep,
+            &proxy,
+            avatar,
+            camera_from_normalized,
+            size,
+            &mut raster,
+        )
+    };
+    let scored = at(train_size)?;
+    write_png(&root.join("photo_view.png"), &at(SCORE_SIZE)?.sheet())?;
     write_png(
         &root.join("turntable.png"),
         &turntable(avatar, &mut raster, 8, 192)?,
     )?;
-    report["avatar_at_input_view"] = if prep.canonical {
-        json!({ "skipped": "--canonical re-poses the avatar, so it no longer matches the photo's pose" })
-    } else {
-        json!(score)
+    let score = |(rgb, alpha): &(Vec<f32>, Vec<f32>)| {
+        json!(score_view(rgb, alpha, &scored.photo, &scored.mask))
     };
+    let mut report = prep.report;
+    (
+        report["avatar_at_input_view"],
+        report["proxy_at_input_view"],
+    ) = if prep.canonical {
+        let skip = json!({ "skipped": "--canonical re-poses the avatar, so it no longer matches the photo's pose" });
+        (skip.clone(), skip)
+    } else {
+        (score(&scored.avatar), score(&scored.proxy))
+    };
+    report["input_view_box"] = json!({
+        "box": animal_box(&prep.mask),
+        "scored_size": [scored.photo.width(), scored.photo.height()],
+    });
     Ok(report)
 }
 
