@@ -240,8 +240,16 @@ pub fn register(
     let mut chosen: Option<(f32, Candidate)> = None;
     for mut c in candidates {
         let pose0 = starts[c.start].pose.clone();
-        let refined = refine(model, &mut lbs, &mut c.params, &pose0, (&hull, &hull_tree), hs, refine_iters)?
-            .unwrap_or(c.chamfer);
+        let refined = refine(
+            model,
+            &mut lbs,
+            &mut c.params,
+            &pose0,
+            (&hull, &hull_tree),
+            hs,
+            refine_iters,
+        )?
+        .unwrap_or(c.chamfer);
         if chosen.as_ref().is_none_or(|(best, _)| refined < *best) {
             chosen = Some((refined, c));
         }
