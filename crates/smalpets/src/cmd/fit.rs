@@ -162,7 +162,14 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         (None, Some(v)) => v.clone(),
         (None, None) => unreachable!("clap requires --asset, --views or --image"),
     };
-    let ds = smalpets_views::read_dataset(&views_dir)?;
+    let mut ds = smalpets_views::read_dataset(&views_dir)?;
+    if let Some((p, m)) = photo.as_ref().zip(ds.normalized_from_asset) {
+        let (camera, image) = p.input_view(m);
+        ds.cameras.push(camera);
+        ds.images.push(image);
+        let i = ds.cameras.len() - 1;
+        ds.train.extend(std::iter::repeat_n(i, photo::PHOTO_VIEW_WEIGHT));
+    }
     let data = TrainData::new(
         &ds.cameras,
         &ds.images,

@@ -4,9 +4,11 @@
 //! then continues on the proxy as `smalpets fit --asset proxy.glb` would, except that
 //! the proxy's up and forward axes are known, not guessed (a sitting or lying body
 //! fools the guess), and its body is known too: the fit keeps the photo's body
-//! ([`Prepared::initial_body`]) instead of registering one. At the end the avatar and
-//! the proxy are rendered back through the photo's camera and scored against the
-//! photo.
+//! ([`Prepared::initial_body`]) instead of registering one, and the photo itself joins
+//! the proxy's views as one more training view ([`Prepared::input_view`]). At the end
+//! the avatar and the proxy are rendered back through the photo's camera and scored
+//! against the photo (a training view, so this scores how well the avatar reproduces
+//! the photo, not how it generalises: the held-out views of the report do that).
 //!
 //! Extra outputs: `mask.png` (the foreground), `fit.png` (the fitted body over the
 //! photo, the mask's outline in red), `proxy.glb`, `photo_view.png` (photo | proxy |
@@ -45,6 +47,9 @@ pub const PROXY_FORWARD: SignedAxis = SignedAxis::new(0, true);
 /// Subdivision levels of the proxy: two bring the built-in body's faces to about a
 /// pixel of a 500 px photo.
 const PROXY_LEVELS: usize = 2;
+/// How many of the training views' draws the photo's own view gets: 8 beside the
+/// proxy's 88 training views, so about one step in twelve learns from the photo.
+pub const PHOTO_VIEW_WEIGHT: usize = 8;
 /// Longest side of the body-fit score (whole photo) and of `photo_view.png` (the animal's box).
 const SCORE_SIZE: u32 = 512;
 
@@ -253,6 +258,55 @@ impl Prepared {
         let m = Affine3A::from_mat4(normalized_from_asset) * asset_from_proxy();
         moved(&self.proxy.params, m)
     }
+
+    /// The photo's camera pose in the views dataset's frame (the views step normalised
+    /// the imported proxy by `normalized_from_asset`).
+    fn camera_from_normalized(&self, normalized_from_asset: Mat4) -> Affine3A {
+        self.proxy.camera_from_proxy
+            * asset_from_proxy().inverse()
+            * Affine3A::from_mat4(normalized_from_asset.inverse())
+    }
+
+    /// The photo itself as a training view: cropped to the animal's box, the mask as its
+    /// alpha, through the photo's camera in the dataset's frame. The proxy's views
+    /// teach the avatar its shape all round; this one teaches it the animal's real look
+    /// from the one viewpoint a photo has, which the proxy only approximates.
+    pub fn input_view(&self, normalized_from_asset: Mat4) -> (Camera, RgbaImage) {
+        let bx = animal_box(&self.mask);
+        let cam = box_camera(
+            &self.camera.intrinsics,
+            bx,
+            (bx.2, bx.3),
+            self.camera_from_normalized(normalized_from_asset),
+        );
+        let (x0, y0, w, h) = bx;
+        let img = RgbaImage::from_fn(w, h, |x, y| {
+            let [r, g, b, _] = self.photo.get_pixel(x0 + x, y0 + y).0;
+            image::Rgba([r, g, b, self.mask.get_pixel(x0 + x, y0 + y)[0]])
+        });
+        (cam, img)
+    }
+}
+
+/// `camera` (of the whole photo) cropped to `bx = (x, y, w, h)` and scaled to `size`.
+fn box_camera(
+    k: &Intrinsics,
+    (x0, y0, cw, ch): (u32, u32, u32, u32),
+    (w, h): (u32, u32),
+    camera_from_world: Affine3A,
+) -> Camera {
+    let (sx, sy) = (w as f32 / cw as f32, h as f32 / ch as f32);
+    Camera::new(
+        Intrinsics {
+            fx: k.fx * sx,
+            fy: k.fy * sy,
+            cx: (k.cx - x0 as f32) * sx,
+            cy: (k.cy - y0 as f32) * sy,
+            width: w,
+            height: h,
+        },
+        camera_from_world,
+    )
 }
 
 /// The animal's box in the photo, `(x, y, w, h)`: the mask's bounding box grown by a
@@ -293,25 +347,13 @@ impl InputView {
         long_side: u32,
         raster: &mut Rasterizer,
     ) -> anyhow::Result<Self> {
-        let (x0, y0, cw, ch) = animal_box(&prep.mask);
+        let bx @ (x0, y0, cw, ch) = animal_box(&prep.mask);
         let s = long_side as f32 / cw.max(ch) as f32;
         let (w, h) = (
             ((cw as f32 * s).round() as u32).max(1),
             ((ch as f32 * s).round() as u32).max(1),
         );
-        let (sx, sy) = (w as f32 / cw as f32, h as f32 / ch as f32);
-        let k = &prep.camera.intrinsics;
-        let cam = Camera::new(
-            Intrinsics {
-                fx: k.fx * sx,
-                fy: k.fy * sy,
-                cx: (k.cx - x0 as f32) * sx,
-                cy: (k.cy - y0 as f32) * sy,
-                width: w,
-                height: h,
-            },
-            camera_from_normalized,
-        );
+        let cam = box_camera(&prep.camera.intrinsics, bx, (w, h), camera_from_normalized);
         let f = image::imageops::FilterType::Triangle;
         let photo = image::imageops::crop_imm(&prep.photo, x0, y0, cw, ch).to_image();
         let photo = image::imageops::resize(&photo, w, h, f);
@@ -363,10 +405,7 @@ pub fn finish(
 ) -> anyhow::Result<Value> {
     let m = normalized_from_asset
         .context("the proxy's views dataset does not record its normalisation")?;
-    // The views step normalised the imported proxy by `m`.
-    let camera_from_normalized = prep.proxy.camera_from_proxy
-        * asset_from_proxy().inverse()
-        * Affine3A::from_mat4(m.inverse());
+    let camera_from_normalized = prep.camera_from_normalized(m);
     let proxy = transformed(
         &load_asset(&prep.proxy_path, &Default::default())?.content,
         m,
@@ -404,6 +443,7 @@ pub fn finish(
     report["input_view_box"] = json!({
         "box": animal_box(&prep.mask),
         "scored_size": [scored.photo.width(), scored.photo.height()],
+        "training_view_weight": PHOTO_VIEW_WEIGHT,
     });
     Ok(report)
 }
