@@ -168,7 +168,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         ds.cameras.push(camera);
         ds.images.push(image);
         let i = ds.cameras.len() - 1;
-        ds.train.extend(std::iter::repeat_n(i, photo::PHOTO_VIEW_WEIGHT));
+        ds.train
+            .extend(std::iter::repeat_n(i, photo::PHOTO_VIEW_WEIGHT));
     }
     let data = TrainData::new(
         &ds.cameras,
