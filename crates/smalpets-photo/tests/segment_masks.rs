@@ -154,14 +154,14 @@ fn automatic_masks_match_the_human_masks() {
             mean("cut-out", rect),
         );
     }
-    // The bar is 0.85 without a rectangle. Reached on three of the four Oxford
-    // photos (≥ 0.96) but not on the great Pyrenees (a white dog in a white frame on grey
-    // stone: 0.28), nor on DAVIS libby (a small dog among poles, flowers and a wall of its
-    // colour: ~0.33). These floors are what this version reaches, a few points below, so
-    // that a regression fails; raise them as the method improves.
+    // The bar is 0.85 without a rectangle: reached on the Oxford photos (each
+    // ≥ 0.96, the great Pyrenees in its white frame included), not on DAVIS libby (a small
+    // dog among poles, flowers and a wall of its colour: ~0.43, from 0.77 down to 0.13 per
+    // frame). These floors are what this version reaches, a few points below, so that a
+    // regression fails; raise them as the method improves.
     let floors = [
-        ("oxford", false, 0.80),
-        ("davis", false, 0.30),
+        ("oxford", false, 0.95),
+        ("davis", false, 0.40),
         ("oxford", true, 0.95),
         ("davis", true, 0.60),
         ("cut-out", false, 0.85),

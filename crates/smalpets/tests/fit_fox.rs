@@ -28,6 +28,7 @@ fn fast_fit_of_the_fox_beats_an_empty_render() {
         "report.json",
         "preview.png",
         "body.glb",
+        "turntable.gif",
     ] {
         assert!(out.join(f).exists(), "{f} was not written");
     }

@@ -35,7 +35,7 @@ fn fast_fit_of_the_cartoon_dog_photo() {
         "fit.png",
         "proxy.glb",
         "photo_view.png",
-        "turntable.png",
+        "turntable.gif",
     ] {
         assert!(out.join(f).exists(), "{f} was not written");
     }

@@ -1,13 +1,15 @@
 //! The pet's foreground in a photo, without trained weights. In order of trust: the
 //! photo's own alpha channel, a mask the user gives, else automatic segmentation:
 //! GrabCut (`grabcut`, on a Boykov–Kolmogorov min cut in `maxflow`) at a reduced
-//! resolution, seeded by the user's rectangle or, without one, by a saliency map built on
-//! the boundary prior (`prior`); then one component kept and its holes filled
-//! (`components`), and the mask brought back to full size with its outline re-cut at
-//! full resolution (`refine`).
+//! resolution, inside any printed frame (`frame`), seeded by the user's rectangle or,
+//! without one, from several starts (a saliency map built on the boundary prior, centre
+//! boxes: `prior`) of which the most object-like cut is kept (`choose`); then one
+//! component kept and its holes filled (`components`), and the mask brought back to full
+//! size with its outline re-cut at full resolution (`refine`).
 //!
 //! Start from [`foreground`].
 
+mod choose;
 mod color;
 mod components;
 mod frame;
@@ -67,7 +69,7 @@ pub enum ForegroundMethod {
     Alpha,
     /// The mask the user gave.
     GivenMask,
-    /// Automatic segmentation, seeded by the user's rectangle (`rect`) or by saliency.
+    /// Automatic segmentation, seeded by the user's rectangle (`rect`) or by automatic starts.
     Auto { rect: bool },
 }
 
@@ -81,7 +83,7 @@ pub struct Foreground {
 /// The foreground of `photo` (read from `source`, named in errors): its alpha channel when
 /// it has a real one (some pixel more transparent than opaque: a merely translucent
 /// photo would give an all-foreground mask), else `given_mask` (which must have the
-/// photo's size), else automatic segmentation seeded by `rect` or by saliency. Masks are
+/// photo's size), else automatic segmentation seeded by `rect` or by automatic starts. Masks are
 /// binarised at 128.
 pub fn foreground(
     photo: &RgbaImage,
@@ -184,20 +186,20 @@ fn auto(photo: &RgbaImage, rect: Option<Rect>, source: &Path) -> Result<GrayImag
             .flat_map(|y| grid.lab[y * grid.w + fx0..y * grid.w + fx1].iter().copied())
             .collect(),
     };
-    let start = match rect {
+    let cut = match rect {
         Some(r) => {
             let (x0, y0) = (
                 r.x as f32 * scale - fx0 as f32,
                 r.y as f32 * scale - fy0 as f32,
             );
-            prior::from_rect(
+            let start = prior::from_rect(
                 &inner,
                 (x0, y0, x0 + r.w as f32 * scale, y0 + r.h as f32 * scale),
-            )
+            );
+            grabcut::grabcut(&inner, &start, ROUNDS)
         }
-        None => prior::from_saliency(&inner),
+        None => choose::best_cut(&inner, ROUNDS),
     };
-    let cut = grabcut::grabcut(&inner, &start, ROUNDS);
     let mut fg = vec![false; grid.w * grid.h];
     for (p, &f) in cut.fg.iter().enumerate() {
         fg[(fy0 + p / inner.w) * grid.w + fx0 + p % inner.w] = f;

@@ -52,7 +52,20 @@ pub fn from_saliency(grid: &Grid) -> Seeding {
 
 /// Seeds from a rectangle `(x0, y0, x1, y1)` in grid pixels: background outside, probable
 /// foreground inside, with a prior falling from the centre towards the corners.
-pub fn from_rect(grid: &Grid, (x0, y0, x1, y1): (f32, f32, f32, f32)) -> Seeding {
+pub fn from_rect(grid: &Grid, rect: (f32, f32, f32, f32)) -> Seeding {
+    boxed(grid, rect, Seed::Background)
+}
+
+/// Seeds from the photographer's framing: probable foreground in a centre box leaving
+/// `margin` of each side out, probable background around it, with the rectangle's prior
+/// (nothing is certain here).
+pub fn from_centre(grid: &Grid, margin: f32) -> Seeding {
+    let (w, h) = (grid.w as f32, grid.h as f32);
+    let (mx, my) = (w * margin, h * margin);
+    boxed(grid, (mx, my, w - mx, h - my), Seed::ProbablyBackground)
+}
+
+fn boxed(grid: &Grid, (x0, y0, x1, y1): (f32, f32, f32, f32), outside: Seed) -> Seeding {
     let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
     let (hw, hh) = (((x1 - x0) / 2.0).max(0.5), ((y1 - y0) / 2.0).max(0.5));
     let (seeds, prior) = (0..grid.w * grid.h)
@@ -66,7 +79,7 @@ pub fn from_rect(grid: &Grid, (x0, y0, x1, y1): (f32, f32, f32, f32)) -> Seeding
                 if inside {
                     Seed::ProbablyForeground
                 } else {
-                    Seed::Background
+                    outside
                 },
                 prior,
             )

@@ -29,6 +29,11 @@ use super::model::render::write_png;
 
 mod photo;
 
+/// `turntable.gif`: two seconds circling the avatar, small enough to post or embed.
+const TURNTABLE_SIZE: u32 = 256;
+const TURNTABLE_FRAMES: usize = 48;
+const TURNTABLE_FPS: f32 = 24.0;
+
 #[derive(Debug, clap::Args)]
 #[command(group = clap::ArgGroup::new("input").required(true).args(["asset", "views", "image"]))]
 pub struct Args {
@@ -288,6 +293,15 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let text = serde_json::to_string_pretty(&report).expect("report serialises");
     smalpets_core::atomic::write_atomic(root.join("report.json"), text.as_bytes())?;
     write_png(&root.join("preview.png"), &preview(&data, &out)?)?;
+    let mut driver = smalpets_rig::drive::Driver::new(&model, &avatar)?;
+    super::render::write_turntable(
+        &mut driver,
+        &avatar,
+        TURNTABLE_SIZE,
+        TURNTABLE_FRAMES,
+        TURNTABLE_FPS,
+        &root.join("turntable.gif"),
+    )?;
     write_mesh(
         &root.join("body.glb"),
         MeshFormat::Glb,

@@ -1,8 +1,9 @@
 //! `smalpets render AVATAR [--turntable] -o OUT`: the avatar as fitted, as one
 //! picture from the side, or a turntable circling it once (GIF, MP4 or PNG frames).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
+use smalpets_rig::avatar::Avatar;
 use smalpets_rig::drive::Driver;
 
 use super::animate::{Frames, check_rate, check_size, open_avatar, output::Sink, play, stage};
@@ -56,13 +57,26 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         println!("wrote {}", a.output.display());
         return Ok(());
     }
-    let mut sink = Sink::open(&a.output)?;
-    let (up, view) = stage::up_and_view(&avatar.params);
-    let pos = stage::subsample(&avatar.rest_verts, 1);
-    let cams = stage::orbit(&pos, a.size, view, up, a.frames);
-    let frames = Frames::Params(vec![avatar.params.clone(); a.frames]);
-    play(&mut driver, &frames, &cams, &mut sink)?;
-    let out = sink.finish(a.fps)?;
+    let out = write_turntable(&mut driver, &avatar, a.size, a.frames, a.fps, &a.output)?;
     println!("wrote {} ({} frames)", out.display(), a.frames);
     Ok(())
+}
+
+/// Writes `frames` views circling `avatar` once at `size` pixels to `output` (.gif, .mp4
+/// or a folder/), `fps` frames a second; returns where it went.
+pub fn write_turntable(
+    driver: &mut Driver<'_>,
+    avatar: &Avatar,
+    size: u32,
+    frames: usize,
+    fps: f32,
+    output: &Path,
+) -> anyhow::Result<PathBuf> {
+    let mut sink = Sink::open(output)?;
+    let (up, view) = stage::up_and_view(&avatar.params);
+    let pos = stage::subsample(&avatar.rest_verts, 1);
+    let cams = stage::orbit(&pos, size, view, up, frames);
+    let poses = Frames::Params(vec![avatar.params.clone(); frames]);
+    play(driver, &poses, &cams, &mut sink)?;
+    sink.finish(fps)
 }

@@ -12,8 +12,8 @@
 //!
 //! Extra outputs: `mask.png` (the foreground), `fit.png` (the fitted body over the
 //! photo, the mask's outline in red), `proxy.glb`, `photo_view.png` (photo | proxy |
-//! avatar at the input camera, in the animal's box), `turntable.png` (eight views
-//! around the avatar) and the `photo` object of `report.json`.
+//! avatar at the input camera, in the animal's box) and the `photo` object of
+//! `report.json`.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -394,7 +394,7 @@ impl InputView {
 /// `train_size` pixels (the long side of the avatar's training views, which the animal
 /// fills about as it fills its box: the resolution its Gaussians were made for; a
 /// small animal in a large photo is not scored on a handful of pixels). Writes
-/// `photo_view.png` (the same box at 512 px) and `turntable.png`, and returns the
+/// `photo_view.png` (the same box at 512 px), and returns the
 /// `photo` object of report.json.
 pub fn finish(
     prep: Prepared,
@@ -423,10 +423,6 @@ pub fn finish(
     };
     let scored = at(train_size)?;
     write_png(&root.join("photo_view.png"), &at(SCORE_SIZE)?.sheet())?;
-    write_png(
-        &root.join("turntable.png"),
-        &turntable(avatar, &mut raster, 8, 192)?,
-    )?;
     let score = |(rgb, alpha): &(Vec<f32>, Vec<f32>)| {
         json!(score_view(rgb, alpha, &scored.photo, &scored.mask))
     };
@@ -457,24 +453,3 @@ fn over_white(rgb: &[f32], alpha: &[f32], w: u32, h: u32) -> RgbaImage {
     })
 }
 
-/// `count` views around the avatar (normalised frame: z up, unit sphere) at 15°
-/// elevation, side by side.
-fn turntable(
-    g: &Gaussians,
-    raster: &mut Rasterizer,
-    count: u32,
-    size: u32,
-) -> anyhow::Result<RgbaImage> {
-    let k = Intrinsics::from_fov_y(40f32.to_radians(), size, size);
-    let mut strip = RgbaImage::from_pixel(count * size, size, image::Rgba([255; 4]));
-    let el = 15f32.to_radians();
-    for i in 0..count {
-        let az = i as f32 / count as f32 * std::f32::consts::TAU;
-        let eye = 3.0 * Vec3::new(az.cos() * el.cos(), az.sin() * el.cos(), el.sin());
-        let cam = Camera::look_at(k, eye, Vec3::ZERO, Vec3::Z);
-        let out = raster.render(g, &cam, &RenderOptions::default())?;
-        let img = over_white(&out.rgb, &out.alpha, size, size);
-        image::imageops::overlay(&mut strip, &img, (i * size) as i64, 0);
-    }
-    Ok(strip)
-}
