@@ -452,4 +452,3 @@ fn over_white(rgb: &[f32], alpha: &[f32], w: u32, h: u32) -> RgbaImage {
         image::Rgba([c(0), c(1), c(2), 255])
     })
 }
-
