@@ -25,7 +25,11 @@ pub struct Intrinsics {
 impl Intrinsics {
     /// Square-pixel intrinsics from a vertical field of view, principal point centred.
     pub fn from_fov_y(fov_y_rad: f32, width: u32, height: u32) -> Self {
-        let f = 0.5 * height as f32 / (0.5 * fov_y_rad).tan();
+        Self::from_focal(0.5 * height as f32 / (0.5 * fov_y_rad).tan(), width, height)
+    }
+
+    /// Square-pixel intrinsics of focal length `f` pixels, principal point centred.
+    pub fn from_focal(f: f32, width: u32, height: u32) -> Self {
         Self {
             fx: f,
             fy: f,

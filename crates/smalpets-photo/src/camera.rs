@@ -13,15 +13,11 @@ pub const FOCAL_OVER_LONG_SIDE: f32 = 50.0 / 36.0;
 
 /// Intrinsics of a `width × height` photo under the 50 mm-equivalent guess.
 pub fn guess_intrinsics(width: u32, height: u32) -> Intrinsics {
-    let f = FOCAL_OVER_LONG_SIDE * width.max(height) as f32;
-    Intrinsics {
-        fx: f,
-        fy: f,
-        cx: 0.5 * width as f32,
-        cy: 0.5 * height as f32,
+    Intrinsics::from_focal(
+        FOCAL_OVER_LONG_SIDE * width.max(height) as f32,
         width,
         height,
-    }
+    )
 }
 
 /// The photo's camera: the guessed intrinsics at the world origin (world = camera space).
