@@ -1,7 +1,10 @@
 //! The textured proxy: the fitted body, subdivided and painted from the photo
-//! ([`crate::texture`]), in the body model's own frame (SMAL: x forward, y left, z up,
-//! no global transform) — the stand-in for an image-to-3D asset, handed to the normal
-//! pipeline (views → fit → avatar) like any imported mesh.
+//! ([`crate::texture`]) — the stand-in for an image-to-3D asset, handed to the normal
+//! pipeline (views → fit → avatar) like any imported mesh. It stands in the photo's
+//! level world (SMAL axes: z against gravity as the camera's assumed pitch has it, x
+//! along the body's heading), not in the body's root frame: the root of a sitting or
+//! lying body is pitched and rolled, and the avatar's turntable and animations would
+//! stand on that tilt.
 //!
 //! With `canonical`, the proxy is re-posed to the neutral standing pose (θ = 0, β and
 //! offsets kept) before it is handed on, so an avatar made from a sitting or lying
@@ -16,6 +19,7 @@ use smalpets_smal::{BodyModel, BodyParams, Lbs};
 
 use crate::PhotoError;
 use crate::silhouette_fit::BodyFit;
+use crate::silhouette_fit::hypotheses::orientation;
 use crate::subdivide::Subdivision;
 use crate::texture::{VertexTexture, paint};
 
@@ -27,22 +31,14 @@ pub struct Proxy {
     pub faces: Vec<[u32; 3]>,
     /// Linear RGBA per vertex.
     pub colours: Vec<[f32; 4]>,
-    /// The body's global transform of the fit: photo camera space from the proxy's
-    /// frame (exact for the fitted pose; for a canonical proxy, the frame it stands in).
+    /// Photo camera space from the proxy's frame (exact for the fitted pose; for a
+    /// canonical proxy, the frame it stands in).
     pub camera_from_proxy: Affine3A,
-    /// The parameters `verts` were posed with before subdivision (no global transform):
-    /// the body a fit on the proxy can start from ([`moved`] takes it into another frame).
+    /// The parameters `verts` were posed with before subdivision (the body's tilt in the
+    /// level frame as its global orientation; no shift or scale): the body a fit on the
+    /// proxy can start from ([`moved`] takes it into another frame).
     pub params: BodyParams,
     pub texture: VertexTexture,
-}
-
-/// The body's global transform: x ↦ s·R·x + t.
-pub fn global_transform(p: &BodyParams) -> Affine3A {
-    Affine3A::from_scale_rotation_translation(
-        Vec3::splat(p.scale),
-        Quat::from_scaled_axis(Vec3::from(p.global_orient)),
-        Vec3::from(p.transl),
-    )
 }
 
 /// `p` with its global transform composed after the similarity `m` (rotation, uniform
@@ -73,8 +69,13 @@ pub fn build_proxy(
     let posed = sub.apply(&fit.verts, 3);
     let sym = model.sym_idx.as_deref().map(|s| sub.symmetry(s));
     let texture = paint(&posed, &sub.faces, sym.as_deref(), camera, photo, mask);
+    let (camera_from_level, tilt) = level_frame(&fit.params);
     let local = BodyParams {
-        global_orient: [0.0; 3],
+        global_orient: if canonical {
+            [0.0; 3]
+        } else {
+            tilt.to_scaled_axis().to_array()
+        },
         transl: [0.0; 3],
         scale: 1.0,
         pose: if canonical {
@@ -93,10 +94,30 @@ pub fn build_proxy(
             .iter()
             .map(|c| [c[0], c[1], c[2], 1.0])
             .collect(),
-        camera_from_proxy: global_transform(&fit.params),
+        camera_from_proxy: Affine3A::from_scale_rotation_translation(
+            Vec3::splat(fit.params.scale),
+            camera_from_level,
+            Vec3::from(fit.params.transl),
+        ),
         params: local,
         texture,
     })
+}
+
+/// The rotations that split the fitted body's camera-from-body rotation R into
+/// (camera from level frame) · (tilt): the level frame is the photo's world under the
+/// assumed camera pitch, turned about its up to the body's heading, so the tilt keeps
+/// only pitch and roll.
+fn level_frame(p: &BodyParams) -> (Quat, Quat) {
+    let camera_from_world = Quat::from_mat3(&orientation(0.0));
+    let world_from_body =
+        camera_from_world.inverse() * Quat::from_scaled_axis(Vec3::from(p.global_orient));
+    let fwd = world_from_body * Vec3::X;
+    let heading = Quat::from_rotation_z(fwd.y.atan2(fwd.x));
+    (
+        camera_from_world * heading,
+        (heading.inverse() * world_from_body).normalize(),
+    )
 }
 
 #[cfg(test)]
@@ -105,25 +126,43 @@ mod tests {
     use smalpets_smal::Lbs;
 
     #[test]
-    fn the_global_transform_is_the_one_lbs_applies() {
+    fn the_level_frame_and_tilt_give_back_the_fitted_body_and_keep_no_heading() {
         let model = smalpets_smal::quadruped::builtin();
-        let p = BodyParams {
+        let mut p = BodyParams {
             global_orient: [0.3, -1.2, 0.4],
             transl: [0.5, -0.2, 3.0],
             scale: 1.3,
             ..BodyParams::zeros(model)
         };
-        let posed = Lbs::new().forward(model, &p).unwrap().verts.clone();
-        let rest = Lbs::new()
-            .forward(model, &BodyParams::zeros(model))
-            .unwrap()
-            .verts
-            .clone();
-        let m = global_transform(&p);
+        p.pose[3 * 5 + 1] = 0.7;
+        let (camera_from_level, tilt) = level_frame(&p);
+        let local = BodyParams {
+            global_orient: tilt.to_scaled_axis().to_array(),
+            transl: [0.0; 3],
+            scale: 1.0,
+            ..p.clone()
+        };
+        let m = Affine3A::from_scale_rotation_translation(
+            Vec3::splat(p.scale),
+            camera_from_level,
+            Vec3::from(p.transl),
+        );
+        let fitted = Lbs::new().forward(model, &p).unwrap().verts.clone();
+        let level = Lbs::new().forward(model, &local).unwrap().verts.clone();
         for i in [0, 100, 2000] {
-            let a = m.transform_point3(Vec3::from_slice(&rest[3 * i..3 * i + 3]));
-            assert!((a - Vec3::from_slice(&posed[3 * i..3 * i + 3])).length() < 1e-4);
+            let a = m.transform_point3(Vec3::from_slice(&level[3 * i..3 * i + 3]));
+            assert!((a - Vec3::from_slice(&fitted[3 * i..3 * i + 3])).length() < 1e-4);
         }
+        // The tilt turns forward only up or down, and the level frame's up is the
+        // photo's up (−y in the image) under the camera's pitch.
+        let fwd = tilt * Vec3::X;
+        assert!(fwd.y.abs() < 1e-5 && fwd.x > 0.0, "{fwd}");
+        let up = camera_from_level * Vec3::Z;
+        let pitch = crate::silhouette_fit::hypotheses::CAMERA_PITCH_DEG.to_radians();
+        assert!(
+            up.x.abs() < 1e-5 && (up.y + pitch.cos()).abs() < 1e-5,
+            "{up}"
+        );
     }
 
     #[test]

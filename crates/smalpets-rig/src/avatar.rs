@@ -2,8 +2,8 @@
 //! versioned, self-describing safetensors file written atomically.
 //!
 //! It holds the Gaussians (in the rest pose they were fitted in), their face-based
-//! skinning, the fitted body parameters and the rest mesh the skinning was baked on,
-//! plus the identity of the body model (name, vertex/face/joint counts and a content
+//! skinning, the fitted body parameters and the rest mesh the skinning was baked on, the
+//! scene's up direction (`scene.up`, optional: +z when absent), plus the identity of the body model (name, vertex/face/joint counts and a content
 //! hash). The body model itself is not embedded: the built-in quadruped is regenerated
 //! and a SMAL model, whose licence forbids redistribution, stays with its owner, so an
 //! avatar can be shared without it.
@@ -116,6 +116,11 @@ pub struct Avatar {
     /// The Gaussians in the rest pose.
     pub gaussians: Gaussians,
     pub skinning: FaceSkinning,
+    /// The scene's up (against gravity), unit length. Turntables orbit about it and still
+    /// views stand on it; the body's own up will not do, since it tilts with the pose (a
+    /// sitting body's root points up along its back). Files without it are read as +z,
+    /// the SMAL world frame every asset and photo fit works in.
+    pub up: [f32; 3],
     /// Free-form JSON describing how the avatar was made (options, source, report).
     pub provenance: String,
 }
@@ -164,7 +169,8 @@ impl Avatar {
             .f32("params.pose", &[p.pose.len()], &p.pose)
             .f32("params.global_orient", &[3], &p.global_orient)
             .f32("params.transl", &[3], &p.transl)
-            .f32("params.scale", &[1], &[p.scale]);
+            .f32("params.scale", &[1], &[p.scale])
+            .f32("scene.up", &[3], &self.up);
         if let Some(d) = &p.offsets {
             w.f32("params.offsets", &[nv, 3], d);
         }
@@ -254,6 +260,14 @@ impl Avatar {
                 None
             },
         };
+        let up = if r.has("scene.up") {
+            let v = glam::Vec3::from(three(&r, "scene.up")?);
+            v.try_normalize()
+                .ok_or_else(|| r.field_error("scene.up", "is not a finite, non-zero direction"))?
+                .to_array()
+        } else {
+            [0.0, 0.0, 1.0]
+        };
         Ok(Self {
             model: ModelId {
                 name: r.meta("model_name")?.to_string(),
@@ -264,6 +278,7 @@ impl Avatar {
             faces,
             gaussians,
             skinning,
+            up,
             provenance: r.meta_opt("provenance").unwrap_or("{}").to_string(),
         })
     }
@@ -325,6 +340,7 @@ mod tests {
             faces,
             gaussians: g,
             skinning,
+            up: [0.0, 0.6, 0.8],
             provenance: "{\"source\":\"test\"}".into(),
         }
     }

@@ -164,6 +164,7 @@ pub fn surface_avatar(
         faces: model.faces.clone(),
         gaussians: g,
         skinning,
+        up: [0.0, 0.0, 1.0],
         provenance: format!("{{\"source\":\"surface_avatar\",\"seed\":{seed}}}"),
     })
 }

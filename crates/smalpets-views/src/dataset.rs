@@ -12,7 +12,7 @@
 
 use std::path::{Path, PathBuf};
 
-use glam::Mat4;
+use glam::{Mat4, Vec3};
 use image::RgbaImage;
 use rayon::prelude::*;
 use serde_json::{Value, json};
@@ -49,6 +49,24 @@ pub struct Dataset {
     pub test: Vec<usize>,
     /// The asset → normalised-frame similarity, when the dataset records it.
     pub normalized_from_asset: Option<Mat4>,
+}
+
+impl Dataset {
+    /// The scene's up. A dataset smalpets made from an asset is in the SMAL world frame
+    /// (z up, see [`crate::orient`]); for any other, the mean of the cameras' up
+    /// directions, since people circle an object holding the camera level (the rule of
+    /// nerfstudio's auto-orientation). +z when the cameras give no direction.
+    pub fn up(&self) -> Vec3 {
+        if self.normalized_from_asset.is_some() {
+            return Vec3::Z;
+        }
+        self.cameras
+            .iter()
+            .map(|c| c.world_from_camera().transform_vector3(Vec3::NEG_Y))
+            .sum::<Vec3>()
+            .try_normalize()
+            .unwrap_or(Vec3::Z)
+    }
 }
 
 /// The file name of view `i`.

@@ -49,6 +49,18 @@ fn round_trip_of_a_fox_dataset() {
         let el = (c.position().z / c.position().length()).asin().to_degrees();
         assert!((-0.01..=60.01).contains(&el));
     }
+    assert_eq!(d.up(), Vec3::Z, "smalpets' own datasets are z up");
+    // Without the record the cameras tell: the same views with the world turned 70°
+    // about x (a y-up capture, say) give the turned up, within a few degrees.
+    let turn = glam::Affine3A::from_rotation_x(70f32.to_radians());
+    let mut captured = d.clone();
+    captured.normalized_from_asset = None;
+    for c in &mut captured.cameras {
+        c.camera_from_world *= turn.inverse();
+    }
+    let want = turn.transform_vector3(Vec3::Z);
+    let off = captured.up().angle_between(want).to_degrees();
+    assert!(off < 8.0, "mean camera up is {off:.1}° off the scene's up");
     // Straight alpha: covered pixels exist and the corners are transparent.
     assert!(d.images.iter().all(|im| im.get_pixel(0, 0)[3] == 0));
 

@@ -425,6 +425,7 @@ fn body_models_and_avatars_that_do_not_fit() {
         faces: good.faces.clone(),
         skinning: smalpets_rig::skinning::FaceSkinning::bake(&good.v_template, &good.faces, &g, 2),
         gaussians: g,
+        up: [0.0, 0.0, 1.0],
         provenance: "{}".into(),
     };
     let v1 = c.path("v1.safetensors");

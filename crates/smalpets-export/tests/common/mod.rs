@@ -80,6 +80,7 @@ pub fn avatar(per_face: usize) -> Avatar {
         faces: model.faces.clone(),
         gaussians: g,
         skinning,
+        up: [0.0, 0.0, 1.0],
         provenance: "{\"source\":\"synthetic test avatar\"}".into(),
     }
 }

@@ -51,6 +51,11 @@ pub fn orientation(heading_deg: f32) -> Mat3 {
         * Mat3::from_rotation_z(heading_deg.to_radians())
 }
 
+/// The scene's up (against gravity) in camera space: image up, tilted by the camera pitch.
+pub fn scene_up() -> Vec3 {
+    orientation(0.0) * Vec3::Z
+}
+
 /// Axis-angle of a rotation matrix.
 pub fn axis_angle(r: Mat3) -> [f32; 3] {
     let (axis, angle) = Quat::from_mat3(&r).normalize().to_axis_angle();

@@ -10,6 +10,8 @@
 //! The blur is separable with a symmetric kernel and zero padding (not renormalised at
 //! the border), so it is its own adjoint and its backward pass is the same blur.
 
+use smalpets_smal::rotation::{rodrigues, rodrigues_backward};
+
 /// Separable Gaussian blur of a `w × h` image with standard deviation `sigma` pixels
 /// (a copy when σ < 0.25). Writes into `out`; `tmp` is scratch.
 pub fn blur(src: &[f32], w: usize, h: usize, sigma: f32, tmp: &mut Vec<f32>, out: &mut Vec<f32>) {
@@ -87,6 +89,26 @@ pub fn hard_iou(a: &[f32], b: &[f32]) -> f32 {
     if u == 0 { 0.0 } else { i as f32 / u as f32 }
 }
 
+/// How far a body leans off the scene's up: 1 − u·(R e_z) for global orientation `w`
+/// (axis-angle, R its rotation) and the scene's up `u` in the same space; adds `weight`
+/// times its gradient with respect to `w` into `grad`. One view leaves a body free to
+/// lean towards or away from the camera (its outline barely changes), and a leaning body
+/// makes a leaning avatar; animals stand, sit and lie with their back up.
+pub fn lean_loss(w: [f32; 3], up: [f32; 3], weight: f32, grad: &mut [f32; 3]) -> f32 {
+    let w = w.map(f64::from);
+    let r = rodrigues(w);
+    let u = up.map(f64::from);
+    let loss = 1.0 - (0..3).map(|i| u[i] * r[i][2]).sum::<f64>();
+    let mut g = [[0.0; 3]; 3];
+    for i in 0..3 {
+        g[i][2] = -u[i];
+    }
+    for (gi, d) in grad.iter_mut().zip(rodrigues_backward(w, &g)) {
+        *gi += weight * d as f32;
+    }
+    weight * loss as f32
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -130,5 +152,36 @@ mod tests {
         }
         assert_eq!(soft_iou_loss(&m, &m, &mut g), 0.0);
         assert_eq!(hard_iou(&m, &m), 1.0);
+    }
+
+    #[test]
+    fn lean_gradient_matches_finite_differences_and_upright_is_free() {
+        let up = [0.0, -0.98, -0.17];
+        let w = [0.4, -1.1, 0.7];
+        let mut g = [0.0; 3];
+        let l = lean_loss(w, up, 0.5, &mut g);
+        assert!(l > 0.0);
+        for k in 0..3 {
+            let h = 1e-3;
+            let (mut wp, mut wm) = (w, w);
+            wp[k] += h;
+            wm[k] -= h;
+            let fd = (lean_loss(wp, up, 0.5, &mut [0.0; 3])
+                - lean_loss(wm, up, 0.5, &mut [0.0; 3]))
+                / (2.0 * h);
+            assert!((fd - g[k]).abs() < 1e-3, "d/dw{k}: {fd} vs {}", g[k]);
+        }
+        // A body whose up is the scene's up costs nothing, whatever its heading.
+        let upright =
+            glam::Quat::from_rotation_arc(glam::Vec3::Z, glam::Vec3::from(up).normalize())
+                * glam::Quat::from_rotation_z(1.2);
+        let upright = upright.to_scaled_axis().to_array();
+        let l = lean_loss(
+            upright,
+            glam::Vec3::from(up).normalize().to_array(),
+            1.0,
+            &mut [0.0; 3],
+        );
+        assert!(l.abs() < 1e-6, "{l}");
     }
 }

@@ -31,7 +31,7 @@ use smalpets_smal::{BodyModel, BodyParams, Lbs, ParamGrads};
 use crate::PhotoError;
 use crate::camera::at_resolution;
 use crate::keypoints::Keypoint;
-use loss::{blur, hard_iou, soft_iou_loss};
+use loss::{blur, hard_iou, lean_loss, soft_iou_loss};
 use render::SoftSilhouette;
 
 /// Iteration counts and resolutions of the fit.
@@ -112,6 +112,10 @@ const W_POSE_PRIOR: f32 = 1e-3;
 /// The root joint duplicates the global orientation: hold it at zero.
 const W_ROOT: f32 = 1.0;
 const W_KEYPOINTS: f32 = 0.5;
+/// Weight of the lean off the scene's up ([`loss::lean_loss`]): 30° of lean costs about
+/// as much as 0.7 % of IoU, enough to settle what the outline leaves open, too little to
+/// hold a body the outline shows leaning.
+const W_LEAN: f32 = 0.05;
 const W_OFFSET_LAPLACIAN: f32 = 2000.0;
 const W_OFFSET_L2: f32 = 0.02;
 
@@ -316,6 +320,8 @@ impl<'m> Fitter<'m> {
         for ((gi, th), t) in g.pose[..3].iter_mut().zip(&p.pose).zip(&self.pose_target) {
             *gi += 2.0 * W_ROOT * (th - t);
         }
+        let up = hypotheses::scene_up().to_array();
+        lean_loss(p.global_orient, up, W_LEAN, &mut g.global_orient);
         if offsets && let Some(d) = &p.offsets {
             let mut gd = vec![0.0; d.len()];
             self.laplacian.eval(d, Some(&mut gd));

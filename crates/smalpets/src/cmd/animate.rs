@@ -125,12 +125,12 @@ pub fn load_frames(
     )))
 }
 
-/// Cameras for `frames`, planned from every frame's body.
+/// Cameras for `frames`, planned from every frame's body, in the scene of `avatar`.
 pub fn plan_cameras(
     mode: CameraMode,
     size: u32,
     model: &BodyModel,
-    base: &BodyParams,
+    avatar: &Avatar,
     frames: &Frames,
 ) -> anyhow::Result<Vec<Camera>> {
     let mut lbs = Lbs::new();
@@ -152,6 +152,7 @@ pub fn plan_cameras(
             }
         }
     }
+    let base = (&avatar.params, Vec3::from(avatar.up));
     Ok(stage::plan(mode, size, base, &bodies, &roots))
 }
 
@@ -200,7 +201,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let (avatar, model) = open_avatar(&a.avatar, &a.smal)?;
     let frames = load_frames(&a.motion, &model, &avatar, a.fps, a.frames)?;
     let mut driver = Driver::new(&model, &avatar)?;
-    let cams = plan_cameras(a.camera, a.size, &model, &avatar.params, &frames)?;
+    let cams = plan_cameras(a.camera, a.size, &model, &avatar, &frames)?;
     let mut sink = Sink::open(&a.output)?;
     let start = std::time::Instant::now();
     play(&mut driver, &frames, &cams, &mut sink)?;

@@ -276,6 +276,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         faces: model.faces.clone(),
         gaussians: out.stage2.clone(),
         skinning,
+        up: ds.up().to_array(),
         provenance: json!({ "input": input, "preset": opts.preset, "seed": opts.seed }).to_string(),
     };
     avatar.save(&root.join("avatar.safetensors"))?;

@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use glam::Vec3;
 use smalpets_rig::avatar::Avatar;
 use smalpets_rig::drive::Driver;
 
@@ -51,7 +52,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
                 a.output.display()
             );
         }
-        let cam = stage::still(a.size, &avatar.params, &avatar.rest_verts);
+        let cam = stage::still(
+            a.size,
+            (&avatar.params, Vec3::from(avatar.up)),
+            &avatar.rest_verts,
+        );
         let img = stage::Painter::default().paint(&avatar.gaussians, &cam)?;
         super::model::render::write_png(&a.output, &img)?;
         println!("wrote {}", a.output.display());
@@ -73,7 +78,8 @@ pub fn write_turntable(
     output: &Path,
 ) -> anyhow::Result<PathBuf> {
     let mut sink = Sink::open(output)?;
-    let (up, view) = stage::up_and_view(&avatar.params);
+    let up = Vec3::from(avatar.up);
+    let view = stage::side_view(&avatar.params, up);
     let pos = stage::subsample(&avatar.rest_verts, 1);
     let cams = stage::orbit(&pos, size, view, up, frames);
     let poses = Frames::Params(vec![avatar.params.clone(); frames]);

@@ -34,29 +34,36 @@ pub enum CameraMode {
     Follow,
 }
 
-/// The body's forward, left and up axes in the world (from its global orientation).
-fn axes(p: &BodyParams) -> (Vec3, Vec3, Vec3) {
+/// The body's forward and left axes levelled on the scene's `up`, and `up`: the camera
+/// stands on the ground, not on the body, whose own axes tilt with the pose (a sitting
+/// body's forward points at the sky).
+fn axes(p: &BodyParams, up: Vec3) -> (Vec3, Vec3, Vec3) {
     let r = Quat::from_scaled_axis(Vec3::from_array(p.global_orient));
-    (r * Vec3::X, r * Vec3::Y, r * Vec3::Z)
+    let level = |v: Vec3| (v - v.dot(up) * up).try_normalize();
+    // A body rearing straight up has no level forward: its belly faces forward then.
+    let fwd = level(r * Vec3::X)
+        .or_else(|| level(-(r * Vec3::Z)))
+        .unwrap_or_else(|| up.any_orthonormal_vector());
+    (fwd, up.cross(fwd), up)
 }
 
-/// The side-on three-quarter view direction (target → eye) of a body.
-fn side_view(p: &BodyParams) -> Vec3 {
-    let (fwd, left, up) = axes(p);
+/// The side-on three-quarter view direction (target → eye) of a body in a scene whose
+/// up is `up`.
+pub fn side_view(p: &BodyParams, up: Vec3) -> Vec3 {
+    let (fwd, left, up) = axes(p, up);
     (0.45 * fwd + left + 0.3 * up).normalize()
 }
 
 /// One camera per frame. `bodies[f]` holds (a subsample of) frame f's body vertices
-/// and `roots[f]` its root position; `base` gives the body's axes.
+/// and `roots[f]` its root position; `base` gives the body's axes, `up` the scene's.
 pub fn plan(
     mode: CameraMode,
     size: u32,
-    base: &BodyParams,
+    (base, up): (&BodyParams, Vec3),
     bodies: &[Vec<Vec3>],
     roots: &[Vec3],
 ) -> Vec<Camera> {
-    let (_, _, up) = axes(base);
-    let view = side_view(base);
+    let view = side_view(base, up);
     let n = bodies.len();
     let mode = match mode {
         CameraMode::Auto => {
@@ -126,11 +133,11 @@ fn shifted(cam: &Camera, t: Vec3) -> Camera {
     )
 }
 
-/// The side view that frames `verts` (`V × 3`) for a single picture of a body.
-pub fn still(size: u32, base: &BodyParams, verts: &[f32]) -> Camera {
+/// The side view that frames `verts` (`V × 3`) for a single picture of a body in a scene
+/// whose up is `up`.
+pub fn still(size: u32, (base, up): (&BodyParams, Vec3), verts: &[f32]) -> Camera {
     let pos: Vec<Vec3> = verts.chunks_exact(3).map(Vec3::from_slice).collect();
-    let (_, _, up) = axes(base);
-    frame_view(&pos, size, side_view(base), up)
+    frame_view(&pos, size, side_view(base, up), up)
 }
 
 /// Every `step`-th vertex of a flat `V × 3` array (enough to frame a body).
@@ -140,11 +147,6 @@ pub fn subsample(verts: &[f32], step: usize) -> Vec<Vec3> {
         .step_by(step.max(1))
         .map(Vec3::from_slice)
         .collect()
-}
-
-/// The body's axes, for callers that orbit.
-pub fn up_and_view(base: &BodyParams) -> (Vec3, Vec3) {
-    (axes(base).2, side_view(base))
 }
 
 /// Renders Gaussians over the backdrop, reusing the rasterizer's buffers.
