@@ -60,6 +60,16 @@ impl Intrinsics {
     }
 }
 
+/// The size of a `w × h` picture scaled so that its longer side has `long_side` pixels,
+/// each side rounded and at least 1: how every training view, score and crop is sized.
+pub fn scaled_to_long_side(w: u32, h: u32, long_side: u32) -> (u32, u32) {
+    let s = long_side as f32 / w.max(h).max(1) as f32;
+    (
+        ((w as f32 * s).round() as u32).max(1),
+        ((h as f32 * s).round() as u32).max(1),
+    )
+}
+
 /// A pinhole camera: intrinsics, a rigid world→camera pose (OpenCV axes) and a near plane.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Camera {
@@ -155,6 +165,13 @@ impl Camera {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn long_side_scaling_keeps_the_aspect_and_never_reaches_zero() {
+        assert_eq!(scaled_to_long_side(640, 480, 128), (128, 96));
+        assert_eq!(scaled_to_long_side(480, 640, 128), (96, 128));
+        assert_eq!(scaled_to_long_side(3, 1000, 10), (1, 10));
+    }
 
     fn cam() -> Camera {
         Camera::look_at(

@@ -6,7 +6,7 @@
 //! the PNGs' sRGB bytes / 255, the space 3DGS trains in.
 
 use image::RgbaImage;
-use smalpets_core::camera::Camera;
+use smalpets_core::camera::{Camera, scaled_to_long_side};
 
 /// One training view.
 #[derive(Debug, Clone)]
@@ -57,11 +57,7 @@ impl TrainData {
             .zip(images)
             .map(|(cam, img)| {
                 let (w, h) = img.dimensions();
-                let s = size as f32 / w.max(h) as f32;
-                let (nw, nh) = (
-                    ((w as f32 * s).round() as u32).max(1),
-                    ((h as f32 * s).round() as u32).max(1),
-                );
+                let (nw, nh) = scaled_to_long_side(w, h, size);
                 let mut pm = img.clone();
                 for p in pm.pixels_mut() {
                     let a = p[3] as u32;

@@ -6,7 +6,7 @@
 //! distance where it covers the mask (see [`crate::silhouette_fit`]).
 
 use glam::Affine3A;
-use smalpets_core::camera::{Camera, Intrinsics};
+use smalpets_core::camera::{Camera, Intrinsics, scaled_to_long_side};
 
 /// Focal length over sensor width of the assumed lens (50 mm on 36 mm).
 pub const FOCAL_OVER_LONG_SIDE: f32 = 50.0 / 36.0;
@@ -27,12 +27,7 @@ pub fn photo_camera(width: u32, height: u32) -> Camera {
 
 /// The same camera at a working resolution whose longer side is `long_side` pixels.
 pub fn at_resolution(camera: &Camera, long_side: u32) -> Camera {
-    let (w, h) = (camera.width(), camera.height());
-    let s = long_side as f32 / w.max(h) as f32;
-    let (nw, nh) = (
-        ((w as f32 * s).round() as u32).max(1),
-        ((h as f32 * s).round() as u32).max(1),
-    );
+    let (nw, nh) = scaled_to_long_side(camera.width(), camera.height(), long_side);
     Camera {
         intrinsics: camera.intrinsics.resized(nw, nh),
         ..*camera

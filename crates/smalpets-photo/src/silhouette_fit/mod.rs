@@ -115,7 +115,7 @@ const W_KEYPOINTS: f32 = 0.5;
 /// Weight of the lean off the scene's up ([`loss::lean_loss`]): 30° of lean costs about
 /// as much as 0.7 % of IoU, enough to settle what the outline leaves open, too little to
 /// hold a body the outline shows leaning.
-const W_LEAN: f32 = 0.05;
+const W_LEAN: f32 = 0.2;
 const W_OFFSET_LAPLACIAN: f32 = 2000.0;
 const W_OFFSET_L2: f32 = 0.02;
 

@@ -22,7 +22,7 @@ use anyhow::Context;
 use glam::{Affine3A, Mat4, Quat, Vec3};
 use image::{GrayImage, RgbaImage};
 use serde_json::{Value, json};
-use smalpets_core::camera::{Camera, Intrinsics};
+use smalpets_core::camera::{Camera, Intrinsics, scaled_to_long_side};
 use smalpets_photo::camera::{at_resolution, photo_camera};
 use smalpets_photo::keypoints::read_keypoints;
 use smalpets_photo::overlay::{fit_overlay, mask_iou, score_view};
@@ -348,11 +348,7 @@ impl InputView {
         raster: &mut Rasterizer,
     ) -> anyhow::Result<Self> {
         let bx @ (x0, y0, cw, ch) = animal_box(&prep.mask);
-        let s = long_side as f32 / cw.max(ch) as f32;
-        let (w, h) = (
-            ((cw as f32 * s).round() as u32).max(1),
-            ((ch as f32 * s).round() as u32).max(1),
-        );
+        let (w, h) = scaled_to_long_side(cw, ch, long_side);
         let cam = box_camera(&prep.camera.intrinsics, bx, (w, h), camera_from_normalized);
         let f = image::imageops::FilterType::Triangle;
         let photo = image::imageops::crop_imm(&prep.photo, x0, y0, cw, ch).to_image();
