@@ -113,8 +113,9 @@ const W_POSE_PRIOR: f32 = 1e-3;
 const W_ROOT: f32 = 1.0;
 const W_KEYPOINTS: f32 = 0.5;
 /// Weight of the lean off the scene's up ([`loss::lean_loss`]): 30° of lean costs about
-/// as much as 0.7 % of IoU, enough to settle what the outline leaves open, too little to
-/// hold a body the outline shows leaning.
+/// as much as 2.7 % of IoU, enough to settle what the outline leaves open, too little to
+/// hold a body the outline shows leaning. (At 0.05 the Oxford bodies still leaned 16–28°;
+/// at 0.2, 2–16°, with the same IoU to within 0.01.)
 const W_LEAN: f32 = 0.2;
 const W_OFFSET_LAPLACIAN: f32 = 2000.0;
 const W_OFFSET_L2: f32 = 0.02;

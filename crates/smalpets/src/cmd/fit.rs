@@ -339,7 +339,8 @@ pub fn checkpoint_path(output: &std::path::Path) -> PathBuf {
     output.with_file_name(name)
 }
 
-/// Ground truth | Stage I | Stage II for up to four held-out views, over white.
+/// Ground truth | Stage I | Stage II for up to four held-out views, over white, titled
+/// with each stage's held-out PSNR.
 fn preview(data: &TrainData, out: &FitOutcome) -> anyhow::Result<RgbaImage> {
     let views = data.test_views();
     let views = &views[..views.len().min(4)];
@@ -359,7 +360,23 @@ fn preview(data: &TrainData, out: &FitOutcome) -> anyhow::Result<RgbaImage> {
             paste(&mut sheet, &img, w, (col as u32 + 1) * w, row as u32 * h);
         }
     }
-    Ok(sheet)
+    // Small training views (the fast preset's 64 px) are blown up to be seen and titled.
+    let zoom = 128u32.div_ceil(w).max(1);
+    let sheet = image::imageops::resize(
+        &sheet,
+        zoom * sheet.width(),
+        zoom * sheet.height(),
+        image::imageops::FilterType::Nearest,
+    );
+    let (s1, s2) = (&out.report.stage1.heldout, &out.report.stage2.heldout);
+    Ok(super::caption::titled(
+        &sheet,
+        &[
+            "held-out view",
+            &format!("Stage I {:.1}dB", s1.psnr),
+            &format!("Stage II {:.1}dB", s2.psnr),
+        ],
+    ))
 }
 
 fn render_rgb(

@@ -4,6 +4,7 @@ pub mod animate;
 pub mod asset;
 pub mod bench;
 pub mod body_model;
+pub mod caption;
 pub mod demo;
 pub mod export;
 pub mod fit;

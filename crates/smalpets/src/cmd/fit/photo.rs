@@ -372,7 +372,7 @@ impl InputView {
         })
     }
 
-    /// Photo | proxy | avatar, over white.
+    /// Photo | proxy | avatar, over white, titled.
     fn sheet(&self) -> RgbaImage {
         let (w, h) = self.photo.dimensions();
         let mut sheet = RgbaImage::from_pixel(3 * w, h, image::Rgba([255; 4]));
@@ -381,7 +381,7 @@ impl InputView {
             let img = over_white(rgb, alpha, w, h);
             image::imageops::overlay(&mut sheet, &img, (k as i64 + 1) * w as i64, 0);
         }
-        sheet
+        crate::cmd::caption::titled(&sheet, &["photo", "proxy", "avatar"])
     }
 }
 
