@@ -125,9 +125,8 @@ mod tests {
     use super::*;
     use smalpets_smal::Lbs;
 
-    #[test]
-    fn the_level_frame_and_tilt_give_back_the_fitted_body_and_keep_no_heading() {
-        let model = smalpets_smal::quadruped::builtin();
+    /// A body turned, moved, scaled and bent at one joint: nothing about it is special.
+    fn bent_and_placed(model: &BodyModel) -> BodyParams {
         let mut p = BodyParams {
             global_orient: [0.3, -1.2, 0.4],
             transl: [0.5, -0.2, 3.0],
@@ -135,6 +134,13 @@ mod tests {
             ..BodyParams::zeros(model)
         };
         p.pose[3 * 5 + 1] = 0.7;
+        p
+    }
+
+    #[test]
+    fn the_level_frame_and_tilt_give_back_the_fitted_body_and_keep_no_heading() {
+        let model = smalpets_smal::quadruped::builtin();
+        let p = bent_and_placed(model);
         let (camera_from_level, tilt) = level_frame(&p);
         let local = BodyParams {
             global_orient: tilt.to_scaled_axis().to_array(),
@@ -168,13 +174,7 @@ mod tests {
     #[test]
     fn a_moved_body_is_the_body_moved() {
         let model = smalpets_smal::quadruped::builtin();
-        let mut p = BodyParams {
-            global_orient: [0.3, -1.2, 0.4],
-            transl: [0.5, -0.2, 3.0],
-            scale: 1.3,
-            ..BodyParams::zeros(model)
-        };
-        p.pose[3 * 5 + 1] = 0.7;
+        let p = bent_and_placed(model);
         let m = Affine3A::from_scale_rotation_translation(
             Vec3::splat(0.4),
             Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2) * Quat::from_rotation_z(0.5),

@@ -6,34 +6,25 @@
 //! the empty render scores 14.9 dB and the fast preset 19.6 dB after Stage I, 20.2 dB
 //! after Stage II).
 
-use std::process::Command;
+mod fast_fit;
 
 use smalpets_core::testdata::shared;
 
 #[test]
 fn fast_fit_of_the_fox_beats_an_empty_render() {
-    let fox = shared("testdata/meshes/Fox.glb");
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("fox");
-    let status = Command::new(env!("CARGO_BIN_EXE_smalpets"))
-        .args(["fit", "--asset"])
-        .arg(&fox)
-        .args(["--preset", "fast", "--quiet", "-o"])
-        .arg(&out)
-        .status()
-        .unwrap();
-    assert!(status.success());
-    for f in [
-        "avatar.safetensors",
-        "report.json",
-        "preview.png",
-        "body.glb",
-        "turntable.gif",
-    ] {
-        assert!(out.join(f).exists(), "{f} was not written");
-    }
-    let report: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    let fit = fast_fit::fast_fit(
+        "--asset",
+        &shared("testdata/meshes/Fox.glb"),
+        "fox",
+        &[
+            "avatar.safetensors",
+            "report.json",
+            "preview.png",
+            "body.glb",
+            "turntable.gif",
+        ],
+    );
+    let (out, report) = (&fit.out, &fit.report);
     let psnr = |stage: &str| report["stages"][stage]["heldout"]["psnr"].as_f64().unwrap();
 
     // Baseline: the held-out ground truth over white against plain white.
@@ -67,7 +58,7 @@ fn fast_fit_of_the_fox_beats_an_empty_render() {
         "Stage II lost what Stage I had"
     );
     assert!(
-        !dir.path().join("fox.checkpoint.json").exists(),
+        !out.with_file_name("fox.checkpoint.json").exists(),
         "a finished fit removes its checkpoint"
     );
 }

@@ -11,36 +11,33 @@
 //! the training resolution. Before the fit kept the photo's body (it registered one
 //! from scratch, and Stage I moved it) the avatar reached 0.64 (whole frame, 512 px).
 
-use std::process::Command;
+mod fast_fit;
 
 use smalpets_core::testdata::shared;
 
 #[test]
 fn fast_fit_of_the_cartoon_dog_photo() {
-    let photo = shared("testdata/images/dog_cartoon_cg__threestudio_dog1_rgba.png");
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("dog");
-    let status = Command::new(env!("CARGO_BIN_EXE_smalpets"))
-        .args(["fit", "--image"])
-        .arg(&photo)
-        .args(["--preset", "fast", "--quiet", "-o"])
-        .arg(&out)
-        .status()
-        .unwrap();
-    assert!(status.success());
-    for f in [
-        "avatar.safetensors",
-        "report.json",
-        "mask.png",
-        "fit.png",
-        "proxy.glb",
-        "photo_view.png",
-        "turntable.gif",
-    ] {
-        assert!(out.join(f).exists(), "{f} was not written");
-    }
-    let report: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    let fit = fast_fit::fast_fit(
+        "--image",
+        &shared("testdata/images/dog_cartoon_cg__threestudio_dog1_rgba.png"),
+        "dog",
+        &[
+            "avatar.safetensors",
+            "report.json",
+            "mask.png",
+            "fit.png",
+            "proxy.glb",
+            "photo_view.png",
+            "turntable.gif",
+        ],
+    );
+    let report = &fit.report;
+    let avatar = smalpets_rig::avatar::Avatar::load(&fit.out.join("avatar.safetensors")).unwrap();
+    assert_eq!(
+        avatar.up,
+        [0.0, 0.0, 1.0],
+        "the photo's avatar stands in its level world"
+    );
     let p = &report["photo"];
     let iou = p["iou"].as_f64().unwrap();
     let at_input = |what: &str, key: &str| p[what][key].as_f64().unwrap();
