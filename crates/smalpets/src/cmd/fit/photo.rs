@@ -27,7 +27,7 @@ use smalpets_photo::camera::{at_resolution, photo_camera};
 use smalpets_photo::keypoints::read_keypoints;
 use smalpets_photo::overlay::{fit_overlay, mask_iou, score_view};
 use smalpets_photo::proxy::{Proxy, build_proxy, moved};
-use smalpets_photo::segment::{Rect, foreground};
+use smalpets_photo::segment::{ForegroundMethod, Rect, foreground};
 use smalpets_photo::silhouette_fit::{FitSchedule, fit_body};
 use smalpets_raster::{Rasterizer, RenderOptions};
 use smalpets_smal::{BodyModel, BodyParams};
@@ -191,6 +191,11 @@ pub fn prepare(
             proxy.texture.mirrored,
             proxy.texture.diffused
         );
+        if matches!(fg.method, ForegroundMethod::Auto { rect: false }) {
+            eprintln!(
+                "photo: the foreground was found automatically; if the red outline in fit.png is not the animal, pass --rect x,y,w,h around it or --mask"
+            );
+        }
     }
     let report = json!({
         "image": path.display().to_string(),
