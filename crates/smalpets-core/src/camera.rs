@@ -45,6 +45,18 @@ impl Intrinsics {
         2.0 * (0.5 * self.height as f32 / self.fy).atan()
     }
 
+    /// The camera of the `w × h` window at `(x, y)` of this camera's image (the principal
+    /// point moves, the focal lengths stay): a crop, to be [`Intrinsics::resized`] after.
+    pub fn cropped(&self, x: u32, y: u32, w: u32, h: u32) -> Self {
+        Self {
+            cx: self.cx - x as f32,
+            cy: self.cy - y as f32,
+            width: w,
+            height: h,
+            ..*self
+        }
+    }
+
     /// The same camera at another resolution (focal lengths and centre scale along).
     pub fn resized(&self, width: u32, height: u32) -> Self {
         let sx = width as f32 / self.width as f32;

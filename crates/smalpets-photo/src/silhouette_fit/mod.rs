@@ -6,7 +6,7 @@
 //! - [`render`]: the differentiable silhouette (face-bound splats through the rasterizer);
 //! - [`loss`]: blurred soft IoU and its gradient.
 //!
-//! Schedule: a short coarse fit (64 px, global orientation, position and β) from every
+//! Schedule: a short coarse fit (64 px across the animal's box, global orientation, position and β) from every
 //! heading in every starting pose; the best by IoU is refined at 128 px with θ free (pose prior, or an L2 pull
 //! to the rest pose when the model has none); then offsets close the last gap between
 //! the body's outline and the mask's, held smooth by a Laplacian term — they are what
@@ -29,7 +29,7 @@ use smalpets_smal::losses::{LaplacianLoss, PosePriorLoss, ShapePriorLoss, offset
 use smalpets_smal::{BodyModel, BodyParams, Lbs, ParamGrads};
 
 use crate::PhotoError;
-use crate::camera::at_resolution;
+use crate::camera::{animal_box, at_resolution, cropped};
 use crate::keypoints::Keypoint;
 use loss::{blur, hard_iou, lean_loss, soft_iou_loss};
 use render::SoftSilhouette;
@@ -119,6 +119,12 @@ const W_KEYPOINTS: f32 = 0.5;
 const W_LEAN: f32 = 0.2;
 const W_OFFSET_LAPLACIAN: f32 = 2000.0;
 const W_OFFSET_L2: f32 = 0.02;
+/// Margin of the box the fit works in around the mask, as a share of the mask's size per
+/// side: room for the blurred outlines and for a start that overshoots the mask. (At 0.25
+/// the synthetic case of `tests/synthetic_fit.rs` lands 17.6° off its orientation, at
+/// 0.5 within its 12°; on the DAVIS frame, where the dog spans a quarter of the photo,
+/// 0.5 lifts the body's IoU from 0.797 to 0.820.)
+const FIT_BOX_MARGIN: f32 = 0.5;
 
 /// The mask at a working resolution, with its camera.
 struct Target {
@@ -384,8 +390,21 @@ pub fn fit_body(
     keypoints: &[Keypoint],
     schedule: &FitSchedule,
 ) -> Result<BodyFit, PhotoError> {
-    let coarse = Target::new(photo, mask, keypoints, schedule.coarse_size);
-    let fine = Target::new(photo, mask, keypoints, schedule.fine_size);
+    // Fit in the animal's box, not the whole photo: a small animal in a wide frame would
+    // be a few pixels at the working resolutions. The box camera keeps the photo's pose,
+    // so the body comes out in the photo's camera space all the same.
+    let bx @ (x0, y0, bw, bh) = animal_box(mask, FIT_BOX_MARGIN);
+    let boxed = cropped(photo, bx, (bw, bh));
+    let boxed_mask = image::imageops::crop_imm(mask, x0, y0, bw, bh).to_image();
+    let boxed_keypoints: Vec<Keypoint> = keypoints
+        .iter()
+        .map(|k| Keypoint {
+            xy: [k.xy[0] - x0 as f32, k.xy[1] - y0 as f32],
+            ..*k
+        })
+        .collect();
+    let coarse = Target::new(&boxed, &boxed_mask, &boxed_keypoints, schedule.coarse_size);
+    let fine = Target::new(&boxed, &boxed_mask, &boxed_keypoints, schedule.fine_size);
     let (w, _) = coarse.size();
     let bbox = hypotheses::mask_bbox(&coarse.mask, w).unwrap_or((0.0, 0.0, w as f32, w as f32));
     let mut start = BodyParams::zeros(model);

@@ -22,8 +22,8 @@ use anyhow::Context;
 use glam::{Affine3A, Mat4, Quat, Vec3};
 use image::{GrayImage, RgbaImage};
 use serde_json::{Value, json};
-use smalpets_core::camera::{Camera, Intrinsics, scaled_to_long_side};
-use smalpets_photo::camera::{at_resolution, photo_camera};
+use smalpets_core::camera::{Camera, scaled_to_long_side};
+use smalpets_photo::camera::{animal_box, at_resolution, cropped, photo_camera};
 use smalpets_photo::keypoints::read_keypoints;
 use smalpets_photo::overlay::{fit_overlay, mask_iou, score_view};
 use smalpets_photo::proxy::{Proxy, build_proxy, moved};
@@ -277,13 +277,11 @@ impl Prepared {
     /// teach the avatar its shape all round; this one teaches it the animal's real look
     /// from the one viewpoint a photo has, which the proxy only approximates.
     pub fn input_view(&self, normalized_from_asset: Mat4) -> (Camera, RgbaImage) {
-        let bx = animal_box(&self.mask);
-        let cam = box_camera(
-            &self.camera.intrinsics,
-            bx,
-            (bx.2, bx.3),
-            self.camera_from_normalized(normalized_from_asset),
-        );
+        let bx = animal_box(&self.mask, BOX_MARGIN);
+        let cam = Camera {
+            camera_from_world: self.camera_from_normalized(normalized_from_asset),
+            ..cropped(&self.camera, bx, (bx.2, bx.3))
+        };
         let (x0, y0, w, h) = bx;
         let img = RgbaImage::from_fn(w, h, |x, y| {
             let [r, g, b, _] = self.photo.get_pixel(x0 + x, y0 + y).0;
@@ -293,45 +291,8 @@ impl Prepared {
     }
 }
 
-/// `camera` (of the whole photo) cropped to `bx = (x, y, w, h)` and scaled to `size`.
-fn box_camera(
-    k: &Intrinsics,
-    (x0, y0, cw, ch): (u32, u32, u32, u32),
-    (w, h): (u32, u32),
-    camera_from_world: Affine3A,
-) -> Camera {
-    let (sx, sy) = (w as f32 / cw as f32, h as f32 / ch as f32);
-    Camera::new(
-        Intrinsics {
-            fx: k.fx * sx,
-            fy: k.fy * sy,
-            cx: (k.cx - x0 as f32) * sx,
-            cy: (k.cy - y0 as f32) * sy,
-            width: w,
-            height: h,
-        },
-        camera_from_world,
-    )
-}
-
-/// The animal's box in the photo, `(x, y, w, h)`: the mask's bounding box grown by a
-/// tenth of its size on each side, within the photo.
-fn animal_box(mask: &GrayImage) -> (u32, u32, u32, u32) {
-    let (w, h) = mask.dimensions();
-    let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
-    for (x, y, p) in mask.enumerate_pixels() {
-        if p[0] >= 128 {
-            (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x + 1), y1.max(y + 1));
-        }
-    }
-    if x1 <= x0 || y1 <= y0 {
-        return (0, 0, w, h);
-    }
-    let (mx, my) = ((x1 - x0).div_ceil(10), (y1 - y0).div_ceil(10));
-    let (x0, y0) = (x0.saturating_sub(mx), y0.saturating_sub(my));
-    let (x1, y1) = ((x1 + mx).min(w), (y1 + my).min(h));
-    (x0, y0, x1 - x0, y1 - y0)
-}
+/// Margin of the animal's box around the mask, as a share of the mask's size per side.
+const BOX_MARGIN: f32 = 0.1;
 
 /// The photo, the proxy and the avatar through the photo's camera, cropped to the
 /// animal's box and scaled so its long side has `long_side` pixels: the photo and mask
@@ -352,9 +313,12 @@ impl InputView {
         long_side: u32,
         raster: &mut Rasterizer,
     ) -> anyhow::Result<Self> {
-        let bx @ (x0, y0, cw, ch) = animal_box(&prep.mask);
+        let bx @ (x0, y0, cw, ch) = animal_box(&prep.mask, BOX_MARGIN);
         let (w, h) = scaled_to_long_side(cw, ch, long_side);
-        let cam = box_camera(&prep.camera.intrinsics, bx, (w, h), camera_from_normalized);
+        let cam = Camera {
+            camera_from_world: camera_from_normalized,
+            ..cropped(&prep.camera, bx, (w, h))
+        };
         let f = image::imageops::FilterType::Triangle;
         let photo = image::imageops::crop_imm(&prep.photo, x0, y0, cw, ch).to_image();
         let photo = image::imageops::resize(&photo, w, h, f);
@@ -438,7 +402,7 @@ pub fn finish(
         (score(&scored.avatar), score(&scored.proxy))
     };
     report["input_view_box"] = json!({
-        "box": animal_box(&prep.mask),
+        "box": animal_box(&prep.mask, BOX_MARGIN),
         "scored_size": [scored.photo.width(), scored.photo.height()],
         "training_view_weight": PHOTO_VIEW_WEIGHT,
     });
