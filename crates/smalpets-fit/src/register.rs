@@ -146,18 +146,40 @@ pub fn register_known(
 ) -> Result<Registration, crate::FitError> {
     let (hull, hull_tree) = target_hull(data)?;
     let verts = Lbs::new().forward(model, &params)?.verts.clone();
-    let c = chamfer(&to_points(&verts), &hull, &hull_tree, None).sqrt();
-    let iou = silhouette_iou(model, &verts, data);
+    let c = chamfer(&to_points(&verts), &hull, &hull_tree, None);
     let rot = Mat3::from_quat(Quat::from_scaled_axis(Vec3::from(params.global_orient)));
-    Ok(Registration {
-        params,
-        orientation: std::array::from_fn(|i| std::array::from_fn(|j| rot.col(j)[i].round() as i8)),
-        start_pose: "known".into(),
-        chamfer_search: c,
-        chamfer_refined: c,
-        iou,
-        poor_fit: iou < POOR_IOU,
-    })
+    let chamfers = (c, c);
+    Ok(Registration::scored(
+        model, data, &verts, params, rot, "known", chamfers,
+    ))
+}
+
+impl Registration {
+    /// The registration of `params` (posed as `verts`, oriented by about `rot`), scored
+    /// on the held-out views; `chamfers` are the squared chamfers after the orientation
+    /// search and after refinement.
+    fn scored(
+        model: &BodyModel,
+        data: &TrainData,
+        verts: &[f32],
+        params: BodyParams,
+        rot: Mat3,
+        start_pose: &str,
+        (search, refined): (f32, f32),
+    ) -> Self {
+        let iou = silhouette_iou(model, verts, data);
+        Self {
+            params,
+            orientation: std::array::from_fn(|i| {
+                std::array::from_fn(|j| rot.col(j)[i].round() as i8)
+            }),
+            start_pose: start_pose.into(),
+            chamfer_search: search.sqrt(),
+            chamfer_refined: refined.sqrt(),
+            iou,
+            poor_fit: iou < POOR_IOU,
+        }
+    }
 }
 
 /// A pose registration may start from: animals are captured sitting and lying as often
@@ -239,12 +261,11 @@ pub fn register(
     // 3. Refinement of each start through LBS; the best refined fit is kept.
     let mut chosen: Option<(f32, Candidate)> = None;
     for mut c in candidates {
-        let pose0 = starts[c.start].pose.clone();
         let refined = refine(
             model,
             &mut lbs,
             &mut c.params,
-            &pose0,
+            &starts[c.start].pose,
             (&hull, &hull_tree),
             hs,
             refine_iters,
@@ -258,18 +279,15 @@ pub fn register(
 
     // 4. Quality on held-out views.
     let verts = lbs.forward(model, &c.params)?.verts.clone();
-    let iou = silhouette_iou(model, &verts, data);
-    let rot = c.rot;
-    let orientation = std::array::from_fn(|i| std::array::from_fn(|j| rot.col(j)[i].round() as i8));
-    Ok(Registration {
-        params: c.params,
-        orientation,
-        start_pose: starts[c.start].name.clone(),
-        chamfer_search: c.chamfer.sqrt(),
-        chamfer_refined: chamfer_refined.sqrt(),
-        iou,
-        poor_fit: iou < POOR_IOU,
-    })
+    Ok(Registration::scored(
+        model,
+        data,
+        &verts,
+        c.params,
+        c.rot,
+        &starts[c.start].name,
+        (c.chamfer, chamfer_refined),
+    ))
 }
 
 /// Gradient descent of scale, translation, orientation, β (pulled to its start) and θ

@@ -3,10 +3,10 @@
 //!
 //! It holds the Gaussians (in the rest pose they were fitted in), their face-based
 //! skinning, the fitted body parameters and the rest mesh the skinning was baked on, the
-//! scene's up direction (`scene.up`, optional: +z when absent), plus the identity of the body model (name, vertex/face/joint counts and a content
-//! hash). The body model itself is not embedded: the built-in quadruped is regenerated
-//! and a SMAL model, whose licence forbids redistribution, stays with its owner, so an
-//! avatar can be shared without it.
+//! scene's up direction (`scene.up`, optional: +z when absent), plus the identity of the
+//! body model (name, vertex/face/joint counts and a content hash). The body model itself
+//! is not embedded: the built-in quadruped is regenerated and a SMAL model, whose licence
+//! forbids redistribution, stays with its owner, so an avatar can be shared without it.
 
 use std::path::Path;
 

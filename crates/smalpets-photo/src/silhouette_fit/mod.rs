@@ -6,13 +6,14 @@
 //! - [`render`]: the differentiable silhouette (face-bound splats through the rasterizer);
 //! - [`loss`]: blurred soft IoU and its gradient.
 //!
-//! Schedule: a short coarse fit (64 px across the animal's box, global orientation, position and β) from every
-//! heading in every starting pose; the best by IoU is refined at 128 px with θ free (pose prior, or an L2 pull
-//! to the rest pose when the model has none); then offsets close the last gap between
-//! the body's outline and the mask's, held smooth by a Laplacian term — they are what
-//! lets the body-topology proxy reach the photo's silhouette where the SMAL shape space
-//! cannot (fur, a collar, a cartoon's proportions). Optional 2D keypoints
-//! ([`crate::keypoints`]) add a reprojection term on the joints throughout.
+//! Schedule: a short coarse fit (64 px across the animal's box, global orientation,
+//! position and β) from every heading in every starting pose; the best by IoU is refined
+//! at 128 px with θ free (pose prior, or an L2 pull to the rest pose when the model has
+//! none); then offsets close the last gap between the body's outline and the mask's,
+//! held smooth by a Laplacian term — they are what lets the body-topology proxy reach
+//! the photo's silhouette where the SMAL shape space cannot (fur, a collar, a cartoon's
+//! proportions). Optional 2D keypoints ([`crate::keypoints`]) add a reprojection term
+//! on the joints throughout.
 //!
 //! World space is the photo camera's space (OpenCV axes), so the posed body comes out
 //! where the photo saw it; the body's scale stays 1 and its depth absorbs size.

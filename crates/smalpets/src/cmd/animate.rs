@@ -152,8 +152,7 @@ pub fn plan_cameras(
             }
         }
     }
-    let base = (&avatar.params, Vec3::from(avatar.up));
-    Ok(stage::plan(mode, size, base, &bodies, &roots))
+    Ok(stage::plan(mode, size, avatar, &bodies, &roots))
 }
 
 /// Skins and renders every frame into `sink`, with a progress bar on a terminal.

@@ -168,7 +168,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         (None, None) => unreachable!("clap requires --asset, --views or --image"),
     };
     let mut ds = smalpets_views::read_dataset(&views_dir)?;
-    if let Some((p, m)) = photo.as_ref().zip(ds.normalized_from_asset) {
+    // The photo with the normalisation of its proxy's dataset: what maps the photo's
+    // camera and body into the dataset's frame.
+    let photo_in_dataset = photo.as_ref().zip(ds.normalized_from_asset);
+    if let Some((p, m)) = photo_in_dataset {
         let (camera, image) = p.input_view(m);
         ds.cameras.push(camera);
         ds.images.push(image);
@@ -201,7 +204,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     // A photo's proxy is the body fitted to the photo: the fit keeps that body. Other
     // assets are registered from the photo fit's starting poses (standing, sitting,
     // lying).
-    let start = match photo.as_ref().zip(ds.normalized_from_asset) {
+    let start = match photo_in_dataset {
         Some((p, m)) => BodyStart::Known(p.initial_body(m)),
         None => BodyStart::Search(
             START_POSES

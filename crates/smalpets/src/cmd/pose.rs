@@ -4,7 +4,6 @@
 use std::path::PathBuf;
 
 use anyhow::bail;
-use glam::Vec3;
 use smalpets_rig::drive::Driver;
 use smalpets_rig::pose::{apply, parse_pose};
 
@@ -58,11 +57,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let mut driver = Driver::new(&model, &avatar)?;
     driver.pose(&params)?;
     if png {
-        let cam = stage::still(
-            a.size,
-            (&avatar.params, Vec3::from(avatar.up)),
-            driver.verts(),
-        );
+        let cam = stage::still(a.size, &avatar, driver.verts());
         let img = stage::Painter::default().paint(driver.gaussians(), &cam)?;
         super::model::render::write_png(&a.output, &img)?;
     } else {

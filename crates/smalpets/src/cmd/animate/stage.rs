@@ -13,7 +13,7 @@ use glam::{Affine3A, Quat, Vec3};
 use image::RgbaImage;
 use smalpets_core::camera::{Camera, Intrinsics};
 use smalpets_raster::{Rasterizer, RenderOptions};
-use smalpets_smal::BodyParams;
+use smalpets_rig::avatar::Avatar;
 use smalpets_splat::Gaussians;
 
 use crate::cmd::model::render::frame_view;
@@ -34,11 +34,12 @@ pub enum CameraMode {
     Follow,
 }
 
-/// The body's forward and left axes levelled on the scene's `up`, and `up`: the camera
-/// stands on the ground, not on the body, whose own axes tilt with the pose (a sitting
-/// body's forward points at the sky).
-fn axes(p: &BodyParams, up: Vec3) -> (Vec3, Vec3, Vec3) {
-    let r = Quat::from_scaled_axis(Vec3::from_array(p.global_orient));
+/// The avatar's body's forward and left axes levelled on the scene's up, and that up:
+/// the camera stands on the ground, not on the body, whose own axes tilt with the pose
+/// (a sitting body's forward points at the sky).
+fn axes(avatar: &Avatar) -> (Vec3, Vec3, Vec3) {
+    let up = Vec3::from(avatar.up);
+    let r = Quat::from_scaled_axis(Vec3::from_array(avatar.params.global_orient));
     let level = |v: Vec3| (v - v.dot(up) * up).try_normalize();
     // A body rearing straight up has no level forward: its belly faces forward then.
     let fwd = level(r * Vec3::X)
@@ -47,23 +48,23 @@ fn axes(p: &BodyParams, up: Vec3) -> (Vec3, Vec3, Vec3) {
     (fwd, up.cross(fwd), up)
 }
 
-/// The side-on three-quarter view direction (target → eye) of a body in a scene whose
-/// up is `up`.
-pub fn side_view(p: &BodyParams, up: Vec3) -> Vec3 {
-    let (fwd, left, up) = axes(p, up);
+/// The side-on three-quarter view direction (target → eye) of the avatar.
+pub fn side_view(avatar: &Avatar) -> Vec3 {
+    let (fwd, left, up) = axes(avatar);
     (0.45 * fwd + left + 0.3 * up).normalize()
 }
 
 /// One camera per frame. `bodies[f]` holds (a subsample of) frame f's body vertices
-/// and `roots[f]` its root position; `base` gives the body's axes, `up` the scene's.
+/// and `roots[f]` its root position; `avatar` gives the body's axes and the scene's up.
 pub fn plan(
     mode: CameraMode,
     size: u32,
-    (base, up): (&BodyParams, Vec3),
+    avatar: &Avatar,
     bodies: &[Vec<Vec3>],
     roots: &[Vec3],
 ) -> Vec<Camera> {
-    let view = side_view(base, up);
+    let (_, _, up) = axes(avatar);
+    let view = side_view(avatar);
     let n = bodies.len();
     let mode = match mode {
         CameraMode::Auto => {
@@ -133,11 +134,11 @@ fn shifted(cam: &Camera, t: Vec3) -> Camera {
     )
 }
 
-/// The side view that frames `verts` (`V × 3`) for a single picture of a body in a scene
-/// whose up is `up`.
-pub fn still(size: u32, (base, up): (&BodyParams, Vec3), verts: &[f32]) -> Camera {
+/// The side view of `avatar` that frames `verts` (`V × 3`, its body in some pose) for a
+/// single picture.
+pub fn still(size: u32, avatar: &Avatar, verts: &[f32]) -> Camera {
     let pos: Vec<Vec3> = verts.chunks_exact(3).map(Vec3::from_slice).collect();
-    frame_view(&pos, size, side_view(base, up), up)
+    frame_view(&pos, size, side_view(avatar), Vec3::from(avatar.up))
 }
 
 /// Every `step`-th vertex of a flat `V × 3` array (enough to frame a body).

@@ -272,12 +272,17 @@ impl Prepared {
             * Affine3A::from_mat4(normalized_from_asset.inverse())
     }
 
+    /// The animal's box in the photo: what the input view sees and is scored in.
+    fn animal_box(&self) -> (u32, u32, u32, u32) {
+        animal_box(&self.mask, BOX_MARGIN)
+    }
+
     /// The photo itself as a training view: cropped to the animal's box, the mask as its
     /// alpha, through the photo's camera in the dataset's frame. The proxy's views
     /// teach the avatar its shape all round; this one teaches it the animal's real look
     /// from the one viewpoint a photo has, which the proxy only approximates.
     pub fn input_view(&self, normalized_from_asset: Mat4) -> (Camera, RgbaImage) {
-        let bx = animal_box(&self.mask, BOX_MARGIN);
+        let bx = self.animal_box();
         let cam = Camera {
             camera_from_world: self.camera_from_normalized(normalized_from_asset),
             ..cropped(&self.camera, bx, (bx.2, bx.3))
@@ -313,7 +318,7 @@ impl InputView {
         long_side: u32,
         raster: &mut Rasterizer,
     ) -> anyhow::Result<Self> {
-        let bx @ (x0, y0, cw, ch) = animal_box(&prep.mask, BOX_MARGIN);
+        let bx @ (x0, y0, cw, ch) = prep.animal_box();
         let (w, h) = scaled_to_long_side(cw, ch, long_side);
         let cam = Camera {
             camera_from_world: camera_from_normalized,
@@ -391,6 +396,7 @@ pub fn finish(
     let score = |(rgb, alpha): &(Vec<f32>, Vec<f32>)| {
         json!(score_view(rgb, alpha, &scored.photo, &scored.mask))
     };
+    let bx = prep.animal_box();
     let mut report = prep.report;
     (
         report["avatar_at_input_view"],
@@ -402,7 +408,7 @@ pub fn finish(
         (score(&scored.avatar), score(&scored.proxy))
     };
     report["input_view_box"] = json!({
-        "box": animal_box(&prep.mask, BOX_MARGIN),
+        "box": bx,
         "scored_size": [scored.photo.width(), scored.photo.height()],
         "training_view_weight": PHOTO_VIEW_WEIGHT,
     });
