@@ -1,11 +1,12 @@
 //! The pet's foreground in a photo, without trained weights. In order of trust: the
 //! photo's own alpha channel, a mask the user gives, else automatic segmentation:
 //! GrabCut (`grabcut`, on a Boykov–Kolmogorov min cut in `maxflow`) at a reduced
-//! resolution, inside any printed frame (`frame`), seeded by the user's rectangle or,
-//! without one, from several starts (a saliency map built on the boundary prior, centre
-//! boxes: `prior`) of which the most object-like cut is kept (`choose`); then one
-//! component kept and its holes filled (`components`), and the mask brought back to full
-//! size with its outline re-cut at full resolution (`refine`).
+//! resolution, inside any printed frame (`frame`). Where the animal is comes from the
+//! user's rectangle or, without one, from several starts (a saliency map built on the
+//! boundary prior, centre boxes: `prior`) of which the most object-like cut is kept
+//! (`choose`); the animal's box is then cut again, zoomed (`auto`). One component is kept
+//! and its holes filled (`components`), and the mask is brought back to full size with
+//! its outline re-cut at full resolution (`refine`).
 //!
 //! Start from [`foreground`].
 
@@ -153,7 +154,64 @@ fn binary(v: u8) -> Luma<u8> {
     Luma([if v >= 128 { 255 } else { 0 }])
 }
 
-/// Automatic segmentation at working resolution, brought back to the photo's size.
+/// Share of the animal's box added on each side to make the zoomed region of the fine cut.
+const ZOOM_MARGIN: f32 = 0.25;
+/// Share of an automatically found animal's box added on each side before it is taken as
+/// the fine cut's rectangle: the coarse cut loses thin legs and tails.
+const AUTO_BOX_MARGIN: f32 = 0.1;
+/// Most fine passes of an automatic cut.
+const AUTO_PASSES: usize = 3;
+/// A fine pass is repeated only while its box shrinks below this share of the last one's
+/// area (the coarse cut had joined a blob of scene to the animal).
+const SHED: f32 = 0.9;
+
+/// A box in photo pixels, `(x0, y0, x1, y1)`, half-open.
+type PhotoBox = (f32, f32, f32, f32);
+
+/// `b` grown by `share` of its size on each side, then clipped to `within`.
+fn grown(b: PhotoBox, share: f32, within: PhotoBox) -> PhotoBox {
+    let (mx, my) = ((b.2 - b.0) * share, (b.3 - b.1) * share);
+    (
+        (b.0 - mx).max(within.0),
+        (b.1 - my).max(within.1),
+        (b.2 + mx).min(within.2),
+        (b.3 + my).min(within.3),
+    )
+}
+
+/// The photo's pixels in `region` (rounded out to whole pixels) as a Lab grid of at most
+/// [`WORK_SIDE`] on its long side, with the region's pixel origin and the grid's scale
+/// (grid pixels per photo pixel).
+fn grid_of(photo: &RgbaImage, region: PhotoBox) -> (Grid, (u32, u32, u32, u32), f32) {
+    let (x0, y0) = (
+        region.0.floor().max(0.0) as u32,
+        region.1.floor().max(0.0) as u32,
+    );
+    let x1 = (region.2.ceil() as u32).clamp(x0 + 1, photo.width());
+    let y1 = (region.3.ceil() as u32).clamp(y0 + 1, photo.height());
+    let (rw, rh) = (x1 - x0, y1 - y0);
+    let scale = (WORK_SIDE as f32 / rw.max(rh) as f32).min(1.0);
+    let (gw, gh) = (
+        ((rw as f32 * scale).round() as u32).max(1),
+        ((rh as f32 * scale).round() as u32).max(1),
+    );
+    let crop = imageops::crop_imm(photo, x0, y0, rw, rh).to_image();
+    let small = imageops::resize(&crop, gw, gh, imageops::FilterType::Triangle);
+    let grid = Grid {
+        w: gw as usize,
+        h: gh as usize,
+        lab: color::lab_pixels(small.pixels()),
+    };
+    (grid, (x0, y0, rw, rh), scale)
+}
+
+/// Automatic segmentation, coarse to fine. The coarse pass looks at the whole photo
+/// (inside any frame) for where the animal is: the user's rectangle, or the bounding box
+/// of the most object-like automatic cut. The fine pass zooms on that box, so that a small
+/// animal (a dog across a garden) is cut at the working resolution rather than as a few
+/// dozen pixels, and runs GrabCut there from the box. An automatic box is re-taken from the
+/// fine cut and cut again while that sheds a blob of scene the coarse cut had joined to
+/// the animal. The outline is then re-cut at the photo's resolution.
 fn auto(photo: &RgbaImage, rect: Option<Rect>, source: &Path) -> Result<GrayImage, PhotoError> {
     let (w, h) = photo.dimensions();
     if let Some(r) = rect
@@ -166,53 +224,71 @@ fn auto(photo: &RgbaImage, rect: Option<Rect>, source: &Path) -> Result<GrayImag
             h,
         });
     }
-    let scale = (WORK_SIDE as f32 / w.max(h) as f32).min(1.0);
-    let (gw, gh) = (
-        (w as f32 * scale).round() as u32,
-        (h as f32 * scale).round() as u32,
-    );
-    let small = imageops::resize(photo, gw, gh, imageops::FilterType::Triangle);
-    let grid = Grid {
-        w: gw as usize,
-        h: gh as usize,
-        lab: color::lab_pixels(small.pixels()),
+    let several = || PhotoError::SeveralAnimals {
+        path: source.to_path_buf(),
     };
+    let (grid, _, scale) = grid_of(photo, (0.0, 0.0, w as f32, h as f32));
     // Segment inside any uniform frame; the frame is background.
     let (fx0, fy0, fx1, fy1) = frame::interior(&grid);
-    let inner = Grid {
-        w: fx1 - fx0,
-        h: fy1 - fy0,
-        lab: (fy0..fy1)
-            .flat_map(|y| grid.lab[y * grid.w + fx0..y * grid.w + fx1].iter().copied())
-            .collect(),
-    };
-    let cut = match rect {
-        Some(r) => {
-            let (x0, y0) = (
-                r.x as f32 * scale - fx0 as f32,
-                r.y as f32 * scale - fy0 as f32,
-            );
-            let start = prior::from_rect(
-                &inner,
-                (x0, y0, x0 + r.w as f32 * scale, y0 + r.h as f32 * scale),
-            );
-            grabcut::grabcut(&inner, &start, ROUNDS)
+    let inside = (
+        fx0 as f32 / scale,
+        fy0 as f32 / scale,
+        fx1 as f32 / scale,
+        fy1 as f32 / scale,
+    );
+    let mut animal = match rect {
+        Some(r) => (
+            r.x as f32,
+            r.y as f32,
+            (r.x + r.w) as f32,
+            (r.y + r.h) as f32,
+        ),
+        None => {
+            let inner = Grid {
+                w: fx1 - fx0,
+                h: fy1 - fy0,
+                lab: (fy0..fy1)
+                    .flat_map(|y| grid.lab[y * grid.w + fx0..y * grid.w + fx1].iter().copied())
+                    .collect(),
+            };
+            let cut = choose::best_cut(&inner, ROUNDS);
+            if components::several_animals(&cut.fg, inner.w, inner.h) {
+                return Err(several());
+            }
+            let fg = components::largest_filled(&cut.fg, inner.w, inner.h);
+            let Some(b) = bounds(&fg, inner.w) else {
+                return Ok(GrayImage::new(w, h));
+            };
+            let origin = (fx0 as f32 / scale, fy0 as f32 / scale);
+            grown(in_photo(b, origin, scale), AUTO_BOX_MARGIN, inside)
         }
-        None => choose::best_cut(&inner, ROUNDS),
     };
-    let mut fg = vec![false; grid.w * grid.h];
-    for (p, &f) in cut.fg.iter().enumerate() {
-        fg[(fy0 + p / inner.w) * grid.w + fx0 + p % inner.w] = f;
-    }
-    if components::several_animals(&fg, grid.w, grid.h) {
-        return Err(PhotoError::SeveralAnimals {
-            path: source.to_path_buf(),
-        });
-    }
-    let fg = components::largest_filled(&fg, grid.w, grid.h);
-    let mut mask = refine::upsample(&fg, grid.w, grid.h, w, h);
-    if let Some(models) = &cut.models {
-        let radius = (1.0 / scale).ceil() as usize + 1;
+    let passes = if rect.is_some() { 1 } else { AUTO_PASSES };
+    let mut pass = 0;
+    let (fg, zoom, region, zscale, models) = loop {
+        let (zoom, region, zscale) = grid_of(photo, grown(animal, ZOOM_MARGIN, inside));
+        let origin = (region.0 as f32, region.1 as f32);
+        let start = prior::from_rect(&zoom, in_grid(animal, origin, zscale));
+        let cut = grabcut::grabcut(&zoom, &start, ROUNDS);
+        if components::several_animals(&cut.fg, zoom.w, zoom.h) {
+            return Err(several());
+        }
+        let fg = components::largest_filled(&cut.fg, zoom.w, zoom.h);
+        pass += 1;
+        let next = bounds(&fg, zoom.w)
+            .map(|b| grown(in_photo(b, origin, zscale), AUTO_BOX_MARGIN, inside))
+            .filter(|b| pass < passes && area(*b) < SHED * area(animal));
+        match next {
+            Some(b) => animal = b,
+            None => break (fg, zoom, region, zscale, cut.models),
+        }
+    };
+    let (ox, oy, rw, rh) = region;
+    let part = refine::upsample(&fg, zoom.w, zoom.h, rw, rh);
+    let mut mask = GrayImage::new(w, h);
+    imageops::replace(&mut mask, &part, i64::from(ox), i64::from(oy));
+    if let Some(models) = &models {
+        let radius = (1.0 / zscale).ceil() as usize + 1;
         refine::refine(
             &mut mask,
             &color::lab_pixels(photo.pixels()),
@@ -221,4 +297,42 @@ fn auto(photo: &RgbaImage, rect: Option<Rect>, source: &Path) -> Result<GrayImag
         );
     }
     Ok(mask)
+}
+
+fn area(b: PhotoBox) -> f32 {
+    (b.2 - b.0) * (b.3 - b.1)
+}
+
+/// A half-open grid box in photo pixels, for a grid whose origin is at `origin` (photo
+/// pixels) and which has `scale` grid pixels per photo pixel.
+fn in_photo(b: (usize, usize, usize, usize), origin: (f32, f32), scale: f32) -> PhotoBox {
+    (
+        origin.0 + b.0 as f32 / scale,
+        origin.1 + b.1 as f32 / scale,
+        origin.0 + b.2 as f32 / scale,
+        origin.1 + b.3 as f32 / scale,
+    )
+}
+
+/// The inverse of [`in_photo`], in fractional grid pixels.
+fn in_grid(b: PhotoBox, origin: (f32, f32), scale: f32) -> PhotoBox {
+    (
+        (b.0 - origin.0) * scale,
+        (b.1 - origin.1) * scale,
+        (b.2 - origin.0) * scale,
+        (b.3 - origin.1) * scale,
+    )
+}
+
+/// The half-open bounding box `(x0, y0, x1, y1)` of a labelling's foreground on a grid `w`
+/// wide, `None` when it is empty.
+fn bounds(fg: &[bool], w: usize) -> Option<(usize, usize, usize, usize)> {
+    fg.iter()
+        .enumerate()
+        .filter(|(_, f)| **f)
+        .map(|(p, _)| (p % w, p / w))
+        .fold(None, |b, (x, y)| {
+            let (x0, y0, x1, y1) = b.unwrap_or((x, y, x + 1, y + 1));
+            Some((x0.min(x), y0.min(y), x1.max(x + 1), y1.max(y + 1)))
+        })
 }

@@ -21,8 +21,15 @@ use super::grabcut::{Grid, Seed, Seeding};
 const SALIENCY_WEIGHT: f32 = 5.0;
 /// Steepness of the map from saliency to foreground probability around Otsu's threshold.
 const SALIENCY_SLOPE: f32 = 10.0;
-/// Weight of the rectangle's centre prior.
-const RECT_WEIGHT: f32 = 3.0;
+/// Weight of a rectangle's centre prior. Light: the rectangle is drawn around the animal
+/// (by the user, or by the coarse cut), so its head and tail reach the ends, where the
+/// prior is lowest; at 3 the DAVIS dog lost its head in every frame (mean IoU 0.64 against
+/// 0.71 at 1).
+const RECT_WEIGHT: f32 = 1.0;
+/// Weight of a centre box's prior, which is a guess at the framing and stands for the
+/// rectangle nobody drew: heavier, or a small animal in a busy scene is lost to the
+/// background.
+const CENTRE_WEIGHT: f32 = 3.0;
 /// Foreground probability at the rectangle's centre and (at most) near its corners.
 const RECT_CENTRE: f32 = 0.95;
 const RECT_CORNER: f32 = 0.3;
@@ -53,7 +60,7 @@ pub fn from_saliency(grid: &Grid) -> Seeding {
 /// Seeds from a rectangle `(x0, y0, x1, y1)` in grid pixels: background outside, probable
 /// foreground inside, with a prior falling from the centre towards the corners.
 pub fn from_rect(grid: &Grid, rect: (f32, f32, f32, f32)) -> Seeding {
-    boxed(grid, rect, Seed::Background)
+    boxed(grid, rect, Seed::Background, RECT_WEIGHT)
 }
 
 /// Seeds from the photographer's framing: probable foreground in a centre box leaving
@@ -62,10 +69,20 @@ pub fn from_rect(grid: &Grid, rect: (f32, f32, f32, f32)) -> Seeding {
 pub fn from_centre(grid: &Grid, margin: f32) -> Seeding {
     let (w, h) = (grid.w as f32, grid.h as f32);
     let (mx, my) = (w * margin, h * margin);
-    boxed(grid, (mx, my, w - mx, h - my), Seed::ProbablyBackground)
+    boxed(
+        grid,
+        (mx, my, w - mx, h - my),
+        Seed::ProbablyBackground,
+        CENTRE_WEIGHT,
+    )
 }
 
-fn boxed(grid: &Grid, (x0, y0, x1, y1): (f32, f32, f32, f32), outside: Seed) -> Seeding {
+fn boxed(
+    grid: &Grid,
+    (x0, y0, x1, y1): (f32, f32, f32, f32),
+    outside: Seed,
+    weight: f32,
+) -> Seeding {
     let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
     let (hw, hh) = (((x1 - x0) / 2.0).max(0.5), ((y1 - y0) / 2.0).max(0.5));
     let (seeds, prior) = (0..grid.w * grid.h)
@@ -88,7 +105,7 @@ fn boxed(grid: &Grid, (x0, y0, x1, y1): (f32, f32, f32, f32), outside: Seed) -> 
     Seeding {
         seeds,
         prior,
-        weight: RECT_WEIGHT,
+        weight,
     }
 }
 
