@@ -12,8 +12,10 @@
 //! none); then offsets close the last gap between the body's outline and the mask's,
 //! held smooth by a Laplacian term — they are what lets the body-topology proxy reach
 //! the photo's silhouette where the SMAL shape space cannot (fur, a collar, a cartoon's
-//! proportions). Optional 2D keypoints ([`crate::keypoints`]) add a reprojection term
-//! on the joints throughout.
+//! proportions). Throughout, two terms settle what one view leaves open: the body's up
+//! stays near the scene's (no lean), and it stands on the ground, feet level and nothing
+//! below them ([`loss::ground_loss`]). Optional 2D keypoints ([`crate::keypoints`]) add a
+//! reprojection term on the joints.
 //!
 //! World space is the photo camera's space (OpenCV axes), so the posed body comes out
 //! where the photo saw it; the body's scale stays 1 and its depth absorbs size.
@@ -32,7 +34,7 @@ use smalpets_smal::{BodyModel, BodyParams, Lbs, ParamGrads};
 use crate::PhotoError;
 use crate::camera::{animal_box, at_resolution, cropped};
 use crate::keypoints::Keypoint;
-use loss::{blur, hard_iou, lean_loss, soft_iou_loss};
+use loss::{blur, ground_loss, hard_iou, lean_loss, soft_iou_loss};
 use render::SoftSilhouette;
 
 /// Iteration counts and resolutions of the fit.
@@ -118,6 +120,14 @@ const W_KEYPOINTS: f32 = 0.5;
 /// hold a body the outline shows leaning. (At 0.05 the Oxford bodies still leaned 16–28°;
 /// at 0.2, 2–16°, with the same IoU to within 0.01.)
 const W_LEAN: f32 = 0.2;
+/// Weight of the body standing on the ground ([`loss::ground_loss`]; feet off level cost
+/// about W·sin² of the feet plane's tilt). Without it the Oxford bodies reared up, front
+/// feet 0.2–0.3 body lengths above the hind ones and the tail hanging below both; at 0.3
+/// the feet of the seven test photos' bodies are level to within 0.04 and no joint is
+/// below them, and every body IoU is within 0.02 of what it was (`--preset fast`).
+const W_GROUND: f32 = 0.3;
+/// The joints an animal stands, sits and lies on.
+const FEET: [&str; 4] = ["LFoot", "RFoot", "LFootBack", "RFootBack"];
 const W_OFFSET_LAPLACIAN: f32 = 2000.0;
 const W_OFFSET_L2: f32 = 0.02;
 /// Margin of the box the fit works in around the mask, as a share of the mask's size per
@@ -181,6 +191,10 @@ struct Fitter<'m> {
     grads: ParamGrads,
     /// The starting θ, which the pose term pulls towards.
     pose_target: Vec<f32>,
+    /// The foot joints (empty when the model does not name them) and their squared
+    /// spread at rest, which normalises the feet-level term.
+    feet: Vec<usize>,
+    feet_norm: f32,
     verts: Vec<f32>,
     v_verts: Vec<f32>,
     bufs: [Vec<f32>; 5],
@@ -200,8 +214,24 @@ impl<'m> Fitter<'m> {
             Some(p) => Some(PosePriorLoss::new(p, model.num_joints())?),
             None => None,
         };
+        let feet: Vec<usize> = FEET.iter().filter_map(|n| model.joint_index(n)).collect();
+        let feet = if feet.len() == FEET.len() {
+            feet
+        } else {
+            Vec::new()
+        };
+        let rest = Lbs::new().forward(model, &params)?.rest_joints.clone();
+        let at = |j: usize| Vec3::from_slice(&rest[3 * j..3 * j + 3]);
+        let centre = feet.iter().map(|&j| at(j)).sum::<Vec3>() / feet.len().max(1) as f32;
+        let feet_norm = feet
+            .iter()
+            .map(|&j| (at(j) - centre).length_squared())
+            .sum::<f32>()
+            .max(1e-6);
         Ok(Self {
             model,
+            feet,
+            feet_norm,
             pose_target: params.pose.clone(),
             params,
             lbs: Lbs::new(),
@@ -276,9 +306,24 @@ impl<'m> Fitter<'m> {
             ga,
             &mut self.v_verts,
         )?;
-        let v_joints = keypoint_grads(&self.lbs.posed().joints, target);
+        let joints = &self.lbs.posed().joints;
+        let mut v_joints =
+            keypoint_grads(joints, target).unwrap_or_else(|| vec![0.0; joints.len()]);
+        // Only where θ is free: a start pose already stands on its feet, and in the
+        // coarse phase the term would only pull the orientation search about (the
+        // synthetic case's heading lands 12.9° off with it there, 11.2° without).
+        let w_ground = if rates.pose > 0.0 { W_GROUND } else { 0.0 };
+        let up = hypotheses::scene_up().to_array();
+        ground_loss(
+            joints,
+            &self.feet,
+            up,
+            self.feet_norm,
+            w_ground,
+            &mut v_joints,
+        );
         self.lbs
-            .backward(model, &self.v_verts, v_joints.as_deref(), &mut self.grads);
+            .backward(model, &self.v_verts, Some(&v_joints), &mut self.grads);
         self.add_priors(rates.offsets > 0.0);
         let p = &mut self.params;
         let offsets = p
