@@ -161,9 +161,10 @@ const ZOOM_MARGIN: f32 = 0.25;
 const AUTO_BOX_MARGIN: f32 = 0.1;
 /// Most fine passes of an automatic cut.
 const AUTO_PASSES: usize = 3;
-/// A fine pass is repeated only while its box shrinks below this share of the last one's
-/// area (the coarse cut had joined a blob of scene to the animal).
-const SHED: f32 = 0.9;
+/// A fine pass is repeated while its box's area changes by more than this factor: it
+/// shrinks when the pass shed a blob of scene the coarse cut had joined to the animal, and
+/// grows when the animal ran into the box's edge (a leg or a head the coarse cut lost).
+const SETTLED: f32 = 0.9;
 
 /// A box in photo pixels, `(x0, y0, x1, y1)`, half-open.
 type PhotoBox = (f32, f32, f32, f32);
@@ -210,8 +211,8 @@ fn grid_of(photo: &RgbaImage, region: PhotoBox) -> (Grid, (u32, u32, u32, u32), 
 /// of the most object-like automatic cut. The fine pass zooms on that box, so that a small
 /// animal (a dog across a garden) is cut at the working resolution rather than as a few
 /// dozen pixels, and runs GrabCut there from the box. An automatic box is re-taken from the
-/// fine cut and cut again while that sheds a blob of scene the coarse cut had joined to
-/// the animal. The outline is then re-cut at the photo's resolution.
+/// fine cut and cut again until it settles ([`SETTLED`]). The outline is then re-cut at the
+/// photo's resolution.
 fn auto(photo: &RgbaImage, rect: Option<Rect>, source: &Path) -> Result<GrayImage, PhotoError> {
     let (w, h) = photo.dimensions();
     if let Some(r) = rect
@@ -277,7 +278,10 @@ fn auto(photo: &RgbaImage, rect: Option<Rect>, source: &Path) -> Result<GrayImag
         pass += 1;
         let next = bounds(&fg, zoom.w)
             .map(|b| grown(in_photo(b, origin, zscale), AUTO_BOX_MARGIN, inside))
-            .filter(|b| pass < passes && area(*b) < SHED * area(animal));
+            .filter(|b| {
+                let ratio = area(*b) / area(animal);
+                pass < passes && !(SETTLED..=1.0 / SETTLED).contains(&ratio)
+            });
         match next {
             Some(b) => animal = b,
             None => break (fg, zoom, region, zscale, cut.models),
