@@ -4,7 +4,8 @@
 //! resolution, inside any printed frame (`frame`). Where the animal is comes from the
 //! user's rectangle or, without one, from several starts (a saliency map built on the
 //! boundary prior, centre boxes: `prior`) of which the most object-like cut is kept
-//! (`choose`); the animal's box is then cut again, zoomed (`auto`). One component is kept
+//! (`choose`); the animal's box is then cut again, zoomed (`auto`, on the grids of
+//! `region`). One component is kept
 //! and its holes filled (`components`), and the mask is brought back to full size with
 //! its outline re-cut at full resolution (`refine`).
 //!
@@ -19,6 +20,7 @@ mod grabcut;
 mod maxflow;
 mod prior;
 mod refine;
+mod region;
 
 use std::path::Path;
 use std::str::FromStr;
@@ -27,6 +29,7 @@ use image::{GrayImage, Luma, RgbaImage, imageops};
 
 use crate::PhotoError;
 use grabcut::Grid;
+use region::{area, bounds, grid_of, grown, in_grid, in_photo};
 
 /// Photos with a side shorter than this are refused: too few pixels to see an animal in.
 pub const MIN_SIDE: u32 = 32;
@@ -166,46 +169,6 @@ const AUTO_PASSES: usize = 3;
 /// grows when the animal ran into the box's edge (a leg or a head the coarse cut lost).
 const SETTLED: f32 = 0.9;
 
-/// A box in photo pixels, `(x0, y0, x1, y1)`, half-open.
-type PhotoBox = (f32, f32, f32, f32);
-
-/// `b` grown by `share` of its size on each side, then clipped to `within`.
-fn grown(b: PhotoBox, share: f32, within: PhotoBox) -> PhotoBox {
-    let (mx, my) = ((b.2 - b.0) * share, (b.3 - b.1) * share);
-    (
-        (b.0 - mx).max(within.0),
-        (b.1 - my).max(within.1),
-        (b.2 + mx).min(within.2),
-        (b.3 + my).min(within.3),
-    )
-}
-
-/// The photo's pixels in `region` (rounded out to whole pixels) as a Lab grid of at most
-/// [`WORK_SIDE`] on its long side, with the region's pixel origin and the grid's scale
-/// (grid pixels per photo pixel).
-fn grid_of(photo: &RgbaImage, region: PhotoBox) -> (Grid, (u32, u32, u32, u32), f32) {
-    let (x0, y0) = (
-        region.0.floor().max(0.0) as u32,
-        region.1.floor().max(0.0) as u32,
-    );
-    let x1 = (region.2.ceil() as u32).clamp(x0 + 1, photo.width());
-    let y1 = (region.3.ceil() as u32).clamp(y0 + 1, photo.height());
-    let (rw, rh) = (x1 - x0, y1 - y0);
-    let scale = (WORK_SIDE as f32 / rw.max(rh) as f32).min(1.0);
-    let (gw, gh) = (
-        ((rw as f32 * scale).round() as u32).max(1),
-        ((rh as f32 * scale).round() as u32).max(1),
-    );
-    let crop = imageops::crop_imm(photo, x0, y0, rw, rh).to_image();
-    let small = imageops::resize(&crop, gw, gh, imageops::FilterType::Triangle);
-    let grid = Grid {
-        w: gw as usize,
-        h: gh as usize,
-        lab: color::lab_pixels(small.pixels()),
-    };
-    (grid, (x0, y0, rw, rh), scale)
-}
-
 /// Automatic segmentation, coarse to fine. The coarse pass looks at the whole photo
 /// (inside any frame) for where the animal is: the user's rectangle, or the bounding box
 /// of the most object-like automatic cut. The fine pass zooms on that box, so that a small
@@ -301,42 +264,4 @@ fn auto(photo: &RgbaImage, rect: Option<Rect>, source: &Path) -> Result<GrayImag
         );
     }
     Ok(mask)
-}
-
-fn area(b: PhotoBox) -> f32 {
-    (b.2 - b.0) * (b.3 - b.1)
-}
-
-/// A half-open grid box in photo pixels, for a grid whose origin is at `origin` (photo
-/// pixels) and which has `scale` grid pixels per photo pixel.
-fn in_photo(b: (usize, usize, usize, usize), origin: (f32, f32), scale: f32) -> PhotoBox {
-    (
-        origin.0 + b.0 as f32 / scale,
-        origin.1 + b.1 as f32 / scale,
-        origin.0 + b.2 as f32 / scale,
-        origin.1 + b.3 as f32 / scale,
-    )
-}
-
-/// The inverse of [`in_photo`], in fractional grid pixels.
-fn in_grid(b: PhotoBox, origin: (f32, f32), scale: f32) -> PhotoBox {
-    (
-        (b.0 - origin.0) * scale,
-        (b.1 - origin.1) * scale,
-        (b.2 - origin.0) * scale,
-        (b.3 - origin.1) * scale,
-    )
-}
-
-/// The half-open bounding box `(x0, y0, x1, y1)` of a labelling's foreground on a grid `w`
-/// wide, `None` when it is empty.
-fn bounds(fg: &[bool], w: usize) -> Option<(usize, usize, usize, usize)> {
-    fg.iter()
-        .enumerate()
-        .filter(|(_, f)| **f)
-        .map(|(p, _)| (p % w, p / w))
-        .fold(None, |b, (x, y)| {
-            let (x0, y0, x1, y1) = b.unwrap_or((x, y, x + 1, y + 1));
-            Some((x0.min(x), y0.min(y), x1.max(x + 1), y1.max(y + 1)))
-        })
 }
