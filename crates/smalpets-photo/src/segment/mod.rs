@@ -162,19 +162,23 @@ const ZOOM_MARGIN: f32 = 0.25;
 /// Share of an automatically found animal's box added on each side before it is taken as
 /// the fine cut's rectangle: the coarse cut loses thin legs and tails.
 const AUTO_BOX_MARGIN: f32 = 0.1;
+/// An automatic box is cut again, zoomed, only when that gains this factor in resolution.
+const ZOOM_GAIN: f32 = 1.5;
 /// Most fine passes of an automatic cut.
 const AUTO_PASSES: usize = 3;
-/// A fine pass is repeated while its box's area changes by more than this factor: it
-/// shrinks when the pass shed a blob of scene the coarse cut had joined to the animal, and
-/// grows when the animal ran into the box's edge (a leg or a head the coarse cut lost).
-const SETTLED: f32 = 0.9;
+/// A fine pass is repeated while its box shrinks below this share of the last one's area
+/// (the pass shed a blob of scene the coarse cut had joined to the animal). Not while it
+/// grows: that brought back a DAVIS frame's lost legs (+0.016 on the mean) but let the
+/// tabby cat's cut spread over the wall behind it, pass after pass, to the whole photo.
+const SHED: f32 = 0.9;
 
 /// Automatic segmentation, coarse to fine. The coarse pass looks at the whole photo
 /// (inside any frame) for where the animal is: the user's rectangle, or the bounding box
 /// of the most object-like automatic cut. The fine pass zooms on that box, so that a small
 /// animal (a dog across a garden) is cut at the working resolution rather than as a few
-/// dozen pixels, and runs GrabCut there from the box. An automatic box is re-taken from the
-/// fine cut and cut again until it settles ([`SETTLED`]). The outline is then re-cut at the
+/// dozen pixels, and runs GrabCut there from the box (an automatic box only when that
+/// gains resolution: [`ZOOM_GAIN`]). An automatic box is re-taken from the
+/// fine cut and cut again while it shrinks ([`SHED`]). The outline is then re-cut at the
 /// photo's resolution.
 fn auto(photo: &RgbaImage, rect: Option<Rect>, source: &Path) -> Result<GrayImage, PhotoError> {
     let (w, h) = photo.dimensions();
@@ -224,12 +228,34 @@ fn auto(photo: &RgbaImage, rect: Option<Rect>, source: &Path) -> Result<GrayImag
                 return Ok(GrayImage::new(w, h));
             };
             let origin = (fx0 as f32 / scale, fy0 as f32 / scale);
-            grown(in_photo(b, origin, scale), AUTO_BOX_MARGIN, inside)
+            let animal = grown(in_photo(b, origin, scale), AUTO_BOX_MARGIN, inside);
+            let zoomed = grown(animal, ZOOM_MARGIN, inside);
+            let zoomed_scale =
+                (WORK_SIDE as f32 / (zoomed.2 - zoomed.0).max(zoomed.3 - zoomed.1)).min(1.0);
+            if zoomed_scale < ZOOM_GAIN * scale {
+                // The animal fills the photo: a zoomed cut would see no more pixels, only
+                // lose the saliency and centre priors (a tabby cat's cut then spread over
+                // the wall behind it).
+                let mut whole = vec![false; grid.w * grid.h];
+                for (p, &f) in fg.iter().enumerate() {
+                    whole[(fy0 + p / inner.w) * grid.w + fx0 + p % inner.w] = f;
+                }
+                let region = (0, 0, w, h);
+                return Ok(finish(
+                    photo,
+                    &whole,
+                    (grid.w, grid.h),
+                    region,
+                    scale,
+                    &cut.models,
+                ));
+            }
+            animal
         }
     };
     let passes = if rect.is_some() { 1 } else { AUTO_PASSES };
     let mut pass = 0;
-    let (fg, zoom, region, zscale, models) = loop {
+    loop {
         let (zoom, region, zscale) = grid_of(photo, grown(animal, ZOOM_MARGIN, inside));
         let origin = (region.0 as f32, region.1 as f32);
         let start = prior::from_rect(&zoom, in_grid(animal, origin, zscale));
@@ -241,21 +267,33 @@ fn auto(photo: &RgbaImage, rect: Option<Rect>, source: &Path) -> Result<GrayImag
         pass += 1;
         let next = bounds(&fg, zoom.w)
             .map(|b| grown(in_photo(b, origin, zscale), AUTO_BOX_MARGIN, inside))
-            .filter(|b| {
-                let ratio = area(*b) / area(animal);
-                pass < passes && !(SETTLED..=1.0 / SETTLED).contains(&ratio)
-            });
+            .filter(|b| pass < passes && area(*b) < SHED * area(animal));
         match next {
             Some(b) => animal = b,
-            None => break (fg, zoom, region, zscale, cut.models),
+            None => {
+                let dims = (zoom.w, zoom.h);
+                return Ok(finish(photo, &fg, dims, region, zscale, &cut.models));
+            }
         }
-    };
-    let (ox, oy, rw, rh) = region;
-    let part = refine::upsample(&fg, zoom.w, zoom.h, rw, rh);
-    let mut mask = GrayImage::new(w, h);
+    }
+}
+
+/// The photo-sized mask of a labelling `fg` of a `dims` grid over `region` (photo pixels
+/// `(x, y, w, h)`) at `scale` grid pixels per photo pixel: upsampled into place, its
+/// outline re-cut at the photo's resolution with the cut's colour `models`.
+fn finish(
+    photo: &RgbaImage,
+    fg: &[bool],
+    dims: (usize, usize),
+    (ox, oy, rw, rh): (u32, u32, u32, u32),
+    scale: f32,
+    models: &Option<(gmm::Gmm, gmm::Gmm)>,
+) -> GrayImage {
+    let part = refine::upsample(fg, dims.0, dims.1, rw, rh);
+    let mut mask = GrayImage::new(photo.width(), photo.height());
     imageops::replace(&mut mask, &part, i64::from(ox), i64::from(oy));
-    if let Some(models) = &models {
-        let radius = (1.0 / zscale).ceil() as usize + 1;
+    if let Some(models) = models {
+        let radius = (1.0 / scale).ceil() as usize + 1;
         refine::refine(
             &mut mask,
             &color::lab_pixels(photo.pixels()),
@@ -263,5 +301,5 @@ fn auto(photo: &RgbaImage, rect: Option<Rect>, source: &Path) -> Result<GrayImag
             radius,
         );
     }
-    Ok(mask)
+    mask
 }
