@@ -247,7 +247,7 @@ fn auto(photo: &RgbaImage, rect: Option<Rect>, source: &Path) -> Result<GrayImag
                     (grid.w, grid.h),
                     region,
                     scale,
-                    &cut.models,
+                    cut.models.as_ref(),
                 ));
             }
             animal
@@ -272,7 +272,14 @@ fn auto(photo: &RgbaImage, rect: Option<Rect>, source: &Path) -> Result<GrayImag
             Some(b) => animal = b,
             None => {
                 let dims = (zoom.w, zoom.h);
-                return Ok(finish(photo, &fg, dims, region, zscale, &cut.models));
+                return Ok(finish(
+                    photo,
+                    &fg,
+                    dims,
+                    region,
+                    zscale,
+                    cut.models.as_ref(),
+                ));
             }
         }
     }
@@ -287,7 +294,7 @@ fn finish(
     dims: (usize, usize),
     (ox, oy, rw, rh): (u32, u32, u32, u32),
     scale: f32,
-    models: &Option<(gmm::Gmm, gmm::Gmm)>,
+    models: Option<&(gmm::Gmm, gmm::Gmm)>,
 ) -> GrayImage {
     let part = refine::upsample(fg, dims.0, dims.1, rw, rh);
     let mut mask = GrayImage::new(photo.width(), photo.height());

@@ -307,23 +307,22 @@ impl<'m> Fitter<'m> {
             &mut self.v_verts,
         )?;
         let joints = &self.lbs.posed().joints;
-        let mut v_joints =
-            keypoint_grads(joints, target).unwrap_or_else(|| vec![0.0; joints.len()]);
+        let mut v_joints = keypoint_grads(joints, target);
         // Only where θ is free: a start pose already stands on its feet, and in the
         // coarse phase the term would only pull the orientation search about (the
         // synthetic case's heading lands 12.9° off with it there, 11.2° without).
-        let w_ground = if rates.pose > 0.0 { W_GROUND } else { 0.0 };
-        let up = hypotheses::scene_up().to_array();
-        ground_loss(
-            joints,
-            &self.feet,
-            up,
-            self.feet_norm,
-            w_ground,
-            &mut v_joints,
-        );
+        if rates.pose > 0.0 && !self.feet.is_empty() {
+            ground_loss(
+                joints,
+                &self.feet,
+                hypotheses::scene_up().to_array(),
+                self.feet_norm,
+                W_GROUND,
+                v_joints.get_or_insert_with(|| vec![0.0; joints.len()]),
+            );
+        }
         self.lbs
-            .backward(model, &self.v_verts, Some(&v_joints), &mut self.grads);
+            .backward(model, &self.v_verts, v_joints.as_deref(), &mut self.grads);
         self.add_priors(rates.offsets > 0.0);
         let p = &mut self.params;
         let offsets = p

@@ -63,7 +63,7 @@ pub fn plan(
     bodies: &[Vec<Vec3>],
     roots: &[Vec3],
 ) -> Vec<Camera> {
-    let (_, _, up) = axes(avatar);
+    let up = Vec3::from(avatar.up);
     let view = side_view(avatar);
     let n = bodies.len();
     let mode = match mode {
