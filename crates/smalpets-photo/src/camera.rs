@@ -5,6 +5,7 @@
 //! down +z (OpenCV axes). Depth then stands in for scale: the body is placed at the
 //! distance where it covers the mask (see [`crate::silhouette_fit`]).
 
+use crate::mask_box::bounding_box;
 use glam::Affine3A;
 use image::GrayImage;
 use smalpets_core::camera::{Camera, Intrinsics, scaled_to_long_side};
@@ -31,15 +32,11 @@ pub fn photo_camera(width: u32, height: u32) -> Camera {
 /// when the mask is empty.
 pub fn animal_box(mask: &GrayImage, margin: f32) -> (u32, u32, u32, u32) {
     let (w, h) = mask.dimensions();
-    let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
-    for (x, y, p) in mask.enumerate_pixels() {
-        if p[0] >= 128 {
-            (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x + 1), y1.max(y + 1));
-        }
-    }
-    if x1 <= x0 || y1 <= y0 {
+    let Some((x0, y0, x1, y1)) = bounding_box(mask.pixels().map(|p| p[0] >= 128), w as usize)
+    else {
         return (0, 0, w, h);
-    }
+    };
+    let (x0, y0, x1, y1) = (x0 as u32, y0 as u32, x1 as u32, y1 as u32);
     let grow = |n: u32| (n as f32 * margin).round() as u32;
     let (mx, my) = (grow(x1 - x0), grow(y1 - y0));
     let (x0, y0) = (x0.saturating_sub(mx), y0.saturating_sub(my));

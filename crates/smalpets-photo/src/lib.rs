@@ -5,6 +5,7 @@
 pub mod camera;
 pub mod error;
 pub mod keypoints;
+pub mod mask_box;
 pub mod overlay;
 pub mod proxy;
 pub mod segment;

@@ -28,8 +28,9 @@ use std::str::FromStr;
 use image::{GrayImage, Luma, RgbaImage, imageops};
 
 use crate::PhotoError;
+use crate::mask_box::bounding_box;
 use grabcut::Grid;
-use region::{area, bounds, grid_of, grown, in_grid, in_photo};
+use region::{area, grid_of, grown, in_grid, in_photo};
 
 /// Photos with a side shorter than this are refused: too few pixels to see an animal in.
 pub const MIN_SIDE: u32 = 32;
@@ -224,7 +225,7 @@ fn auto(photo: &RgbaImage, rect: Option<Rect>, source: &Path) -> Result<GrayImag
                 return Err(several());
             }
             let fg = components::largest_filled(&cut.fg, inner.w, inner.h);
-            let Some(b) = bounds(&fg, inner.w) else {
+            let Some(b) = bounding_box(fg.iter().copied(), inner.w) else {
                 return Ok(GrayImage::new(w, h));
             };
             let origin = (fx0 as f32 / scale, fy0 as f32 / scale);
@@ -265,7 +266,7 @@ fn auto(photo: &RgbaImage, rect: Option<Rect>, source: &Path) -> Result<GrayImag
         }
         let fg = components::largest_filled(&cut.fg, zoom.w, zoom.h);
         pass += 1;
-        let next = bounds(&fg, zoom.w)
+        let next = bounding_box(fg.iter().copied(), zoom.w)
             .map(|b| grown(in_photo(b, origin, zscale), AUTO_BOX_MARGIN, inside))
             .filter(|b| pass < passes && area(*b) < SHED * area(animal));
         match next {

@@ -73,25 +73,12 @@ pub fn in_grid(b: PhotoBox, origin: (f32, f32), scale: f32) -> PhotoBox {
     )
 }
 
-/// The half-open bounding box `(x0, y0, x1, y1)` of a labelling's foreground on a grid `w`
-/// wide, `None` when it is empty.
-pub fn bounds(fg: &[bool], w: usize) -> Option<(usize, usize, usize, usize)> {
-    fg.iter()
-        .enumerate()
-        .filter(|(_, f)| **f)
-        .map(|(p, _)| (p % w, p / w))
-        .fold(None, |b, (x, y)| {
-            let (x0, y0, x1, y1) = b.unwrap_or((x, y, x + 1, y + 1));
-            Some((x0.min(x), y0.min(y), x1.max(x + 1), y1.max(y + 1)))
-        })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn boxes_go_to_the_grid_and_back_and_bounds_are_half_open() {
+    fn boxes_go_to_the_grid_and_back() {
         let b = (10.0, 20.0, 30.0, 60.0);
         let (origin, scale) = ((4.0, 8.0), 0.5);
         let g = in_grid(b, origin, scale);
@@ -103,10 +90,5 @@ mod tests {
             grown(b, 0.5, (0.0, 0.0, 35.0, 100.0)),
             (0.0, 0.0, 35.0, 80.0)
         );
-        let mut fg = vec![false; 5 * 4];
-        fg[5 + 1] = true;
-        fg[2 * 5 + 3] = true;
-        assert_eq!(bounds(&fg, 5), Some((1, 1, 4, 3)));
-        assert_eq!(bounds(&[false; 6], 3), None);
     }
 }

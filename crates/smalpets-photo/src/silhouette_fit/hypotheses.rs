@@ -62,21 +62,6 @@ pub fn axis_angle(r: Mat3) -> [f32; 3] {
     (axis * angle).to_array()
 }
 
-/// Pixel bounding box `(x0, y0, x1, y1)` of coverage ≥ ½ in a `w`-wide image.
-pub fn mask_bbox(mask: &[f32], w: usize) -> Option<(f32, f32, f32, f32)> {
-    let mut b: Option<(f32, f32, f32, f32)> = None;
-    for (i, &m) in mask.iter().enumerate() {
-        if m >= 0.5 {
-            let (x, y) = ((i % w) as f32, (i / w) as f32);
-            b = Some(match b {
-                None => (x, y, x + 1.0, y + 1.0),
-                Some((a, c, d, e)) => (a.min(x), c.min(y), d.max(x + 1.0), e.max(y + 1.0)),
-            });
-        }
-    }
-    b
-}
-
 /// Translation (camera space) that puts `rest` (the unposed body, flat `V × 3`),
 /// turned by `rotation`, over the mask's bounding box `bbox` in `camera`.
 pub fn placement(

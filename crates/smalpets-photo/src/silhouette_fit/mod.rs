@@ -34,6 +34,7 @@ use smalpets_smal::{BodyModel, BodyParams, Lbs, ParamGrads};
 use crate::PhotoError;
 use crate::camera::{animal_box, at_resolution, cropped};
 use crate::keypoints::Keypoint;
+use crate::mask_box::bounding_box;
 use loss::{blur, ground_loss, hard_iou, lean_loss, soft_iou_loss};
 use render::SoftSilhouette;
 
@@ -451,7 +452,9 @@ pub fn fit_body(
     let coarse = Target::new(&boxed, &boxed_mask, &boxed_keypoints, schedule.coarse_size);
     let fine = Target::new(&boxed, &boxed_mask, &boxed_keypoints, schedule.fine_size);
     let (w, _) = coarse.size();
-    let bbox = hypotheses::mask_bbox(&coarse.mask, w).unwrap_or((0.0, 0.0, w as f32, w as f32));
+    let bbox = bounding_box(coarse.mask.iter().map(|&m| m >= 0.5), w)
+        .map(|(x0, y0, x1, y1)| (x0 as f32, y0 as f32, x1 as f32, y1 as f32))
+        .unwrap_or((0.0, 0.0, w as f32, w as f32));
     let mut start = BodyParams::zeros(model);
     if let Some(f) = family.and_then(|f| model.family(f)) {
         let n = f.mean.len().min(start.betas.len());
