@@ -28,6 +28,7 @@ pub mod mesh_distance;
 pub mod options;
 pub mod photo_step;
 pub mod register;
+pub mod sh_bands;
 pub mod splat_reg;
 pub mod stage1;
 pub mod stage2;

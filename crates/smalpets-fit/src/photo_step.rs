@@ -10,6 +10,7 @@ use smalpets_splat::Gaussians;
 
 use crate::data::View;
 use crate::image_loss::{ImageShape, SsimScratch, photometric, psnr, ssim};
+use crate::sh_bands;
 
 /// Reusable buffers of the photometric step.
 #[derive(Default)]
@@ -19,6 +20,16 @@ pub struct PhotoStep {
     gt: Vec<f32>,
     v_rgb: Vec<f32>,
     v_alpha: Vec<f32>,
+    v_sh_dc: Vec<f32>,
+    v_sh_rest: Vec<f32>,
+}
+
+/// The gradients of one step: the rasterizer's, to which a stage adds its regularisers'
+/// in place, and the SH gradient split into the bands both stages' optimisers hold.
+pub struct StepGrads<'a> {
+    pub splat: &'a mut GaussianGrads,
+    pub v_sh_dc: &'a [f32],
+    pub v_sh_rest: &'a [f32],
 }
 
 /// The loss values of one step.
@@ -44,7 +55,7 @@ impl PhotoStep {
         opts: &RenderOptions,
         dssim: f32,
         mask_weight: f32,
-    ) -> Result<(PhotoLoss, &GaussianGrads), RasterError> {
+    ) -> Result<(PhotoLoss, StepGrads<'_>), RasterError> {
         let out = self.raster.render_differentiable(g, &view.camera, opts)?;
         let shape = ImageShape {
             width: out.width as usize,
@@ -78,12 +89,22 @@ impl PhotoStep {
                 v_depth: None,
             },
         )?;
+        sh_bands::split(
+            &grads.v_sh,
+            g.sh_degree,
+            &mut self.v_sh_dc,
+            &mut self.v_sh_rest,
+        );
         Ok((
             PhotoLoss {
                 rgb,
                 mask: (mask / n as f64) as f32,
             },
-            grads,
+            StepGrads {
+                splat: grads,
+                v_sh_dc: &self.v_sh_dc,
+                v_sh_rest: &self.v_sh_rest,
+            },
         ))
     }
 

@@ -20,6 +20,7 @@ use crate::data::TrainData;
 use crate::mesh_distance::vertex;
 use crate::options::FitOptions;
 use crate::photo_step::PhotoStep;
+use crate::sh_bands;
 use crate::splat_reg::opacity_loss;
 
 /// Thickness of bound splats along the face normal (the paper's ε).
@@ -118,31 +119,8 @@ impl BoundCloud {
             out.quats.extend_from_slice(&[q.w, q.x, q.y, q.z]);
             out.opacity_logits.push(self.opacity_logits[i]);
         }
-        out.sh = merge_sh(&self.sh_dc, &self.sh_rest, self.sh_degree);
+        sh_bands::merge(&self.sh_dc, &self.sh_rest, self.sh_degree, &mut out.sh);
         geo
-    }
-}
-
-/// Interleaves DC and higher bands into the `Gaussians::sh` layout.
-pub fn merge_sh(dc: &[f32], rest: &[f32], degree: usize) -> Vec<f32> {
-    let c = sh_coeffs(degree);
-    let n = dc.len() / 3;
-    let mut sh = Vec::with_capacity(n * 3 * c);
-    for i in 0..n {
-        sh.extend_from_slice(&dc[3 * i..3 * i + 3]);
-        sh.extend_from_slice(&rest[3 * (c - 1) * i..3 * (c - 1) * (i + 1)]);
-    }
-    sh
-}
-
-/// Splits a `Gaussians::sh`-layout array into DC and higher bands.
-pub fn split_sh(sh: &[f32], degree: usize, dc: &mut Vec<f32>, rest: &mut Vec<f32>) {
-    let c = sh_coeffs(degree);
-    dc.clear();
-    rest.clear();
-    for chunk in sh.chunks_exact(3 * c) {
-        dc.extend_from_slice(&chunk[..3]);
-        rest.extend_from_slice(&chunk[3..]);
     }
 }
 
@@ -229,8 +207,8 @@ pub fn step(
         .map(|i| {
             let f = model.faces[cloud.faces[i] as usize];
             let v = face_verts(&verts, f);
-            let v_mean = Vec3::from_slice(&grads.v_means[3 * i..3 * i + 3]);
-            let v_cov = cov_grad_matrix(&grads.v_cov3d[6 * i..6 * i + 6]);
+            let v_mean = Vec3::from_slice(&grads.splat.v_means[3 * i..3 * i + 3]);
+            let v_cov = cov_grad_matrix(&grads.splat.v_cov3d[6 * i..6 * i + 6]);
             bound_backward(v, &geo[i], v_mean, v_cov)
         })
         .collect();
@@ -244,10 +222,11 @@ pub fn step(
         }
         v_logits[3 * i..3 * i + 3].copy_from_slice(&bg.logits);
     }
-    let mut v_opacity = grads.v_opacity_logits.clone();
-    let reg = opacity_loss(&cloud.opacity_logits, w.opacity, &mut v_opacity);
-    let (mut v_dc, mut v_rest) = (Vec::new(), Vec::new());
-    split_sh(&grads.v_sh, cloud.sh_degree, &mut v_dc, &mut v_rest);
+    let reg = opacity_loss(
+        &cloud.opacity_logits,
+        w.opacity,
+        &mut grads.splat.v_opacity_logits,
+    );
     adam.step(
         &mut [
             &mut cloud.logits,
@@ -255,7 +234,12 @@ pub fn step(
             &mut cloud.sh_dc,
             &mut cloud.sh_rest,
         ],
-        &[&v_logits, &v_opacity, &v_dc, &v_rest],
+        &[
+            &v_logits,
+            &grads.splat.v_opacity_logits,
+            grads.v_sh_dc,
+            grads.v_sh_rest,
+        ],
     );
     let terms = body.step(w);
     let mesh = w.edge * terms.edge as f32

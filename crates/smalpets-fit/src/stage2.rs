@@ -20,8 +20,8 @@ use crate::densify::{DensifyReport, DensifyStats, densify_and_prune, reset_opaci
 use crate::mesh_distance::MeshDistance;
 use crate::options::FitOptions;
 use crate::photo_step::PhotoStep;
+use crate::sh_bands;
 use crate::splat_reg::{opacity_entropy_loss, scale_loss};
-use crate::stage1::{merge_sh, split_sh};
 
 /// The body is updated (and L_dist evaluated) every this-many steps.
 pub const BODY_EVERY: usize = 10;
@@ -43,7 +43,7 @@ pub struct FreeCloud {
 impl FreeCloud {
     pub fn new(g: Gaussians, opts: &FitOptions) -> Self {
         let (mut sh_dc, mut sh_rest) = (Vec::new(), Vec::new());
-        split_sh(&g.sh, g.sh_degree, &mut sh_dc, &mut sh_rest);
+        sh_bands::split(&g.sh, g.sh_degree, &mut sh_dc, &mut sh_rest);
         let lr = &opts.lr;
         let adam = Adam::new(
             AdamConfig::default(),
@@ -68,7 +68,7 @@ impl FreeCloud {
 
     /// The optimised cloud.
     pub fn into_gaussians(mut self) -> Gaussians {
-        self.g.sh = merge_sh(&self.sh_dc, &self.sh_rest, self.g.sh_degree);
+        sh_bands::merge(&self.sh_dc, &self.sh_rest, self.g.sh_degree, &mut self.g.sh);
         self.g
     }
 
@@ -79,13 +79,13 @@ impl FreeCloud {
 
     /// One density-control step; keeps the optimiser's moments of the survivors.
     fn densify(&mut self, extent: f32, opts: &FitOptions, rng: &mut SeededRng) -> DensifyReport {
-        self.g.sh = merge_sh(&self.sh_dc, &self.sh_rest, self.g.sh_degree);
+        sh_bands::merge(&self.sh_dc, &self.sh_rest, self.g.sh_degree, &mut self.g.sh);
         let out = densify_and_prune(&mut self.g, &self.stats, extent, &opts.densify, rng);
         for (k, stride) in self.strides().into_iter().enumerate() {
             self.adam.retain_rows(k, stride, &out.keep);
             self.adam.push_rows(k, stride, out.added);
         }
-        split_sh(
+        sh_bands::split(
             &self.g.sh,
             self.g.sh_degree,
             &mut self.sh_dc,
@@ -125,24 +125,24 @@ pub fn step(
     cloud.adam.groups[0].lr =
         data.extent() * opts.lr.means * (opts.lr.means_final / opts.lr.means).powf(t);
 
-    cloud.g.sh = merge_sh(&cloud.sh_dc, &cloud.sh_rest, cloud.g.sh_degree);
+    sh_bands::merge(
+        &cloud.sh_dc,
+        &cloud.sh_rest,
+        cloud.g.sh_degree,
+        &mut cloud.g.sh,
+    );
     let view = &data.views[view_index];
     let (loss, grads) = photo.run(&cloud.g, view, render, w.dssim, w.mask)?;
     if it < opts.densify_until {
         cloud.stats.accumulate(
-            &grads.mean2d_grad_norm,
+            &grads.splat.mean2d_grad_norm,
             view.camera.width(),
             view.camera.height(),
         );
     }
-    let mut v_log_scales = grads.v_log_scales.clone();
-    let mut v_opacity = grads.v_opacity_logits.clone();
-    let ls = scale_loss(&cloud.g.log_scales, w.scale, &mut v_log_scales);
-    let ent = opacity_entropy_loss(&cloud.g.opacity_logits, w.opacity, &mut v_opacity);
-    let (mut v_dc, mut v_rest) = (Vec::new(), Vec::new());
-    split_sh(&grads.v_sh, cloud.g.sh_degree, &mut v_dc, &mut v_rest);
-    let v_means = grads.v_means.clone();
-    let v_quats = grads.v_quats.clone();
+    let v = grads.splat;
+    let ls = scale_loss(&cloud.g.log_scales, w.scale, &mut v.v_log_scales);
+    let ent = opacity_entropy_loss(&cloud.g.opacity_logits, w.opacity, &mut v.v_opacity_logits);
     cloud.adam.step(
         &mut [
             &mut cloud.g.means,
@@ -153,12 +153,12 @@ pub fn step(
             &mut cloud.sh_rest,
         ],
         &[
-            &v_means,
-            &v_log_scales,
-            &v_quats,
-            &v_opacity,
-            &v_dc,
-            &v_rest,
+            &v.v_means,
+            &v.v_log_scales,
+            &v.v_quats,
+            &v.v_opacity_logits,
+            grads.v_sh_dc,
+            grads.v_sh_rest,
         ],
     );
 

@@ -210,13 +210,14 @@ impl Rasterizer {
 
     /// Gradients of a loss w.r.t. every parameter of `g`, given the loss gradients on
     /// the images of the last [`Rasterizer::render_differentiable`], which must have been
-    /// called with the same Gaussians, camera and options.
+    /// called with the same Gaussians, camera and options. They are returned mutable so
+    /// that a trainer adds its regularisers' gradients in place instead of copying them.
     pub fn backward(
         &mut self,
         g: &Gaussians,
         cam: &Camera,
         image_grads: &ImageGrads<'_>,
-    ) -> Result<&GaussianGrads, RasterError> {
+    ) -> Result<&mut GaussianGrads, RasterError> {
         let saved = match &self.saved {
             Some(s) if s.n == g.len() && s.camera == *cam => s.clone(),
             _ => return Err(RasterError::NoSavedState(g.len())),
@@ -371,6 +372,6 @@ impl Rasterizer {
                     project_vjp(g, i, &view, &saved.opts, saved.degree, &sum, slots);
                 },
             );
-        Ok(&self.grads)
+        Ok(&mut self.grads)
     }
 }
