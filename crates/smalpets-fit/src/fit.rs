@@ -98,7 +98,6 @@ enum StageState {
 /// a resumed fit is bit-identical to an uninterrupted one.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 struct Checkpoint {
-    format: String,
     options: FitOptions,
     family: Option<String>,
     registration: Registration,
@@ -112,11 +111,25 @@ struct Checkpoint {
     seconds: f32,
 }
 
-const CHECKPOINT_FORMAT: &str = "smalpets-fit-checkpoint-1";
+/// A checkpoint file is one text line, `FORMAT stage=N`, that `head -1` reads, then the
+/// [`Checkpoint`] in postcard: the state is tens of millions of floats, which JSON
+/// wrote at 10x the time and 3x the size.
+const CHECKPOINT_FORMAT: &str = "smalpets-fit-checkpoint-2";
+
+impl StageState {
+    fn number(&self) -> u8 {
+        match self {
+            StageState::One { .. } => 1,
+            StageState::Two { .. } => 2,
+        }
+    }
+}
 
 fn save_checkpoint(spec: &CheckpointSpec, c: &Checkpoint) -> Result<(), crate::FitError> {
     smalpets_core::atomic::write_atomic_with(&spec.path, |w| {
-        serde_json::to_writer(w, c).map_err(std::io::Error::other)
+        writeln!(w, "{CHECKPOINT_FORMAT} stage={}", c.state.number())?;
+        postcard::to_io(c, w).map_err(std::io::Error::other)?;
+        Ok(())
     })?;
     Ok(())
 }
@@ -133,15 +146,26 @@ fn load_checkpoint(
         path: spec.path.clone(),
         problem,
     };
-    let file = std::fs::File::open(&spec.path).map_err(|e| bad(e.to_string()))?;
-    let c: Checkpoint = serde_json::from_reader(std::io::BufReader::new(file))
-        .map_err(|e| bad(format!("it is not a readable checkpoint ({e})")))?;
-    if c.format != CHECKPOINT_FORMAT {
-        return Err(bad(format!(
-            "its format is {}, expected {CHECKPOINT_FORMAT}",
-            c.format
-        )));
+    let bytes = std::fs::read(&spec.path).map_err(|e| bad(e.to_string()))?;
+    let (header, body) = bytes
+        .iter()
+        .position(|&b| b == b'\n')
+        .map(|n| (&bytes[..n], &bytes[n + 1..]))
+        .unwrap_or((&bytes[..], &[]));
+    let format = String::from_utf8_lossy(header);
+    let format = format.split(' ').next().unwrap_or_default();
+    if format != CHECKPOINT_FORMAT {
+        let known = format.starts_with("smalpets-fit-checkpoint-");
+        return Err(bad(if known {
+            format!(
+                "its format is {format}, expected {CHECKPOINT_FORMAT}; start afresh without --resume"
+            )
+        } else {
+            "it is not a smalpets fit checkpoint".into()
+        }));
     }
+    let c: Checkpoint =
+        postcard::from_bytes(body).map_err(|e| bad(format!("it is damaged or cut short ({e})")))?;
     if c.options != *opts || c.family.as_deref() != family {
         return Err(bad("it was made with other fit options; resume with the same options or start afresh without --resume".into()));
     }
@@ -243,7 +267,6 @@ pub fn fit_from(
         save_checkpoint(
             spec,
             &Checkpoint {
-                format: CHECKPOINT_FORMAT.into(),
                 options: opts.clone(),
                 family: family.map(str::to_string),
                 registration: registration.clone(),

@@ -140,11 +140,11 @@ fn resuming_from_a_checkpoint_gives_the_uninterrupted_result() {
     let mut opts = short_schedule();
     let dir = tempfile::tempdir().unwrap();
     let spec = CheckpointSpec {
-        path: dir.path().join("ckpt.json"),
+        path: dir.path().join("ckpt"),
         every: 10,
         resume: false,
     };
-    let early = dir.path().join("stage1.json");
+    let early = dir.path().join("stage1.ckpt");
     let full = fit(model, &data, &opts, None, Some(&spec), &mut |p| {
         if p.stage == "stage1" && p.iter == 11 {
             std::fs::copy(&spec.path, &early).unwrap();
@@ -177,7 +177,7 @@ fn resuming_from_a_checkpoint_gives_the_uninterrupted_result() {
         .err()
         .expect("options differ");
     assert!(
-        e.to_string().contains("stage1.json") && e.to_string().contains("other fit options"),
+        e.to_string().contains("stage1.ckpt") && e.to_string().contains("other fit options"),
         "{e}"
     );
 }

@@ -363,15 +363,23 @@ fn datasets_that_are_broken() {
         Some(&out),
     );
     tiny_views(&c, "views");
+    c.write("out.checkpoint", b"smalpets-fit-checkpoint-2 stage=1\n\x07");
+    c.fails(
+        &[
+            "fit", "--views", "views", "--preset", "fast", "--resume", "-o", "out",
+        ],
+        &["out.checkpoint", "damaged"],
+        Some(&out),
+    );
     c.write(
-        "out.checkpoint.json",
+        "out.checkpoint",
         b"{\"format\": \"smalpets-fit-checkpoint-1\"",
     );
     c.fails(
         &[
             "fit", "--views", "views", "--preset", "fast", "--resume", "-o", "out",
         ],
-        &["out.checkpoint.json"],
+        &["out.checkpoint", "not a smalpets fit checkpoint"],
         Some(&out),
     );
 }

@@ -58,7 +58,7 @@ fn fast_fit_of_the_fox_beats_an_empty_render() {
         "Stage II lost what Stage I had"
     );
     assert!(
-        !out.with_file_name("fox.checkpoint.json").exists(),
+        !out.with_file_name("fox.checkpoint").exists(),
         "a finished fit removes its checkpoint"
     );
 }

@@ -13,7 +13,7 @@ use fit_fixture::Fixture;
 /// Starts the fit into `out`, waits until its checkpoint exists and satisfies `ready`,
 /// and kills it (SIGKILL).
 fn kill_when(f: &Fixture, out: &str, extra: &[&str], ready: impl Fn(&[u8]) -> bool) {
-    let checkpoint = f.path(&format!("{out}.checkpoint.json"));
+    let checkpoint = f.path(&format!("{out}.checkpoint"));
     let mut child = f.fit_command(out, extra).spawn().unwrap();
     let start = Instant::now();
     loop {
@@ -32,8 +32,9 @@ fn kill_when(f: &Fixture, out: &str, extra: &[&str], ready: impl Fn(&[u8]) -> bo
     assert!(!f.path(out).exists(), "a killed fit left {out} behind");
 }
 
+/// The checkpoint's header line names its stage.
 fn in_stage2(checkpoint: &[u8]) -> bool {
-    checkpoint.windows(14).any(|w| w == br#""state":{"Two""#)
+    checkpoint.starts_with(b"smalpets-fit-checkpoint-2 stage=2\n")
 }
 
 #[test]
@@ -60,7 +61,7 @@ fn killed_fit_resumes_to_the_same_avatar() {
         f.report("cut")["stages"]["stage2"]["heldout"]
     );
     assert!(
-        !Path::new(&f.path("cut.checkpoint.json")).exists(),
+        !Path::new(&f.path("cut.checkpoint")).exists(),
         "the finished fit keeps its checkpoint"
     );
     assert!(

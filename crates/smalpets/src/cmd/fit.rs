@@ -64,10 +64,10 @@ pub struct Args {
     /// Output folder (must not exist, or be empty).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Save the fit's state every this-many iterations to OUTPUT.checkpoint.json (0: never).
+    /// Save the fit's state every this-many iterations to OUTPUT.checkpoint (0: never).
     #[arg(long, default_value_t = 500, value_name = "N")]
     pub checkpoint_every: usize,
-    /// Continue a killed fit from OUTPUT.checkpoint.json (same inputs and options).
+    /// Continue a killed fit from OUTPUT.checkpoint (same inputs and options).
     #[arg(long)]
     pub resume: bool,
     /// Print nothing but errors.
@@ -338,7 +338,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 /// appears when the fit is complete.
 pub fn checkpoint_path(output: &std::path::Path) -> PathBuf {
     let mut name = output.file_name().unwrap_or_default().to_os_string();
-    name.push(".checkpoint.json");
+    name.push(".checkpoint");
     output.with_file_name(name)
 }
 
