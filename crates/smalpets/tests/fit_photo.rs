@@ -63,7 +63,7 @@ fn fast_fit_of_the_cartoon_dog_photo() {
         report["registration"]["iou"], report["final_body_iou"],
         "the fit kept the photo's body"
     );
-    assert_eq!(p["foreground"], "Alpha");
+    assert_eq!(p["foreground"], "the alpha channel");
     assert!(
         report["stages"]["stage2"].is_object(),
         "the normal fit ran on the proxy"

@@ -135,6 +135,16 @@ pub fn foreground(
 }
 
 impl ForegroundMethod {
+    /// Where the mask came from, in words for the progress line and report.json.
+    pub fn label(self) -> &'static str {
+        match self {
+            ForegroundMethod::Alpha => "the alpha channel",
+            ForegroundMethod::GivenMask => "the given mask",
+            ForegroundMethod::Auto { rect: true } => "automatic segmentation inside --rect",
+            ForegroundMethod::Auto { rect: false } => "automatic segmentation",
+        }
+    }
+
     /// Why a mask from this source is empty, as the end of an error sentence.
     fn describe(self) -> &'static str {
         match self {

@@ -182,8 +182,8 @@ pub fn prepare(
     let texture_s = t.elapsed().as_secs_f64();
     if !quiet {
         eprintln!(
-            "photo: {:?} foreground, body fit IoU {body_iou:.3} (heading {}°, from {}) in {fit_s:.1} s; proxy of {} vertices ({} seen, {} mirrored, {} diffused)",
-            fg.method,
+            "photo: foreground from {}, body fit IoU {body_iou:.3} (heading {}°, from {}) in {fit_s:.1} s; proxy of {} vertices ({} seen, {} mirrored, {} diffused)",
+            fg.method.label(),
             fit.heading_deg,
             fit.start_pose,
             proxy.verts.len() / 3,
@@ -199,7 +199,7 @@ pub fn prepare(
     }
     let report = json!({
         "image": path.display().to_string(),
-        "foreground": format!("{:?}", fg.method),
+        "foreground": fg.method.label(),
         "mask_fraction": mask.pixels().filter(|p| p[0] >= 128).count() as f64 / (mask.width() * mask.height()) as f64,
         "iou": body_iou,
         "fit_iou_coverage": fit.iou,
