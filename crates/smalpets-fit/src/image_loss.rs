@@ -7,6 +7,8 @@
 //! every convolution is two 1-D passes, and the backward pass reuses the same passes:
 //! a zero-padded convolution with a symmetric kernel is its own transpose.
 
+use rayon::prelude::*;
+
 /// Window radius and width of the SSIM Gaussian (11 taps).
 const RADIUS: usize = 5;
 const SIGMA: f32 = 1.5;
@@ -42,41 +44,53 @@ impl ImageShape {
     }
 }
 
+/// Rows per parallel task of the blur: a 128-px row is a few thousand multiply-adds.
+const BLUR_ROWS: usize = 8;
+
 /// Zero-padded separable Gaussian blur of every channel, `src` → `dst`, using `tmp`.
+/// Rows are blurred in parallel; each output value sums its taps in the same order
+/// whatever the threading, so the result does not depend on it.
 fn blur(shape: ImageShape, src: &[f32], tmp: &mut [f32], dst: &mut [f32]) {
     let k = window();
     let (w, h, c) = (shape.width, shape.height, shape.channels);
     let r = RADIUS as isize;
+    let row_len = w * c;
     // Horizontal pass.
-    for y in 0..h {
-        let row = &src[y * w * c..(y + 1) * w * c];
-        let out = &mut tmp[y * w * c..(y + 1) * w * c];
-        for x in 0..w {
-            let lo = (x as isize - r).max(0) as usize;
-            let hi = (x as isize + r).min(w as isize - 1) as usize;
-            for ch in 0..c {
-                let mut acc = 0.0;
-                for xx in lo..=hi {
-                    acc += k[(xx as isize - x as isize + r) as usize] * row[xx * c + ch];
+    tmp[..h * row_len]
+        .par_chunks_mut(row_len)
+        .zip(src[..h * row_len].par_chunks(row_len))
+        .with_min_len(BLUR_ROWS)
+        .for_each(|(out, row)| {
+            for x in 0..w {
+                let lo = (x as isize - r).max(0) as usize;
+                let hi = (x as isize + r).min(w as isize - 1) as usize;
+                for ch in 0..c {
+                    let mut acc = 0.0;
+                    for xx in lo..=hi {
+                        acc += k[(xx as isize - x as isize + r) as usize] * row[xx * c + ch];
+                    }
+                    out[x * c + ch] = acc;
                 }
-                out[x * c + ch] = acc;
             }
-        }
-    }
+        });
     // Vertical pass.
-    for y in 0..h {
-        let lo = (y as isize - r).max(0) as usize;
-        let hi = (y as isize + r).min(h as isize - 1) as usize;
-        let out = &mut dst[y * w * c..(y + 1) * w * c];
-        out.iter_mut().for_each(|v| *v = 0.0);
-        for yy in lo..=hi {
-            let kv = k[(yy as isize - y as isize + r) as usize];
-            let row = &tmp[yy * w * c..(yy + 1) * w * c];
-            for (o, v) in out.iter_mut().zip(row) {
-                *o += kv * v;
+    let tmp = &*tmp;
+    dst[..h * row_len]
+        .par_chunks_mut(row_len)
+        .enumerate()
+        .with_min_len(BLUR_ROWS)
+        .for_each(|(y, out)| {
+            let lo = (y as isize - r).max(0) as usize;
+            let hi = (y as isize + r).min(h as isize - 1) as usize;
+            out.iter_mut().for_each(|v| *v = 0.0);
+            for yy in lo..=hi {
+                let kv = k[(yy as isize - y as isize + r) as usize];
+                let row = &tmp[yy * row_len..(yy + 1) * row_len];
+                for (o, v) in out.iter_mut().zip(row) {
+                    *o += kv * v;
+                }
             }
-        }
-    }
+        });
 }
 
 /// Reusable buffers for SSIM so a training loop allocates once.
