@@ -9,14 +9,18 @@
 //! Closest points: a k-d tree over face centroids gives candidate faces; the exact
 //! point-to-triangle distance is taken over the candidates. The tree is rebuilt when
 //! the mesh moves (once per step: 8k centroids build in about a millisecond), so the
-//! query always sees the current posed mesh.
+//! query always sees the current posed mesh. It is kiddo's immutable tree: the queries,
+//! 12 neighbours for each of ~50k Gaussians, are the term's cost, and they run faster
+//! on its layout.
+
+use std::num::NonZero;
 
 use glam::Vec3;
 use kiddo::SquaredEuclidean;
 use rayon::prelude::*;
 
 /// Candidate faces examined per query, nearest by centroid.
-const CANDIDATES: usize = 12;
+const CANDIDATES: NonZero<usize> = NonZero::new(12).unwrap();
 
 /// Closest point on triangle (a, b, c) to p, as barycentric weights (Ericson,
 /// *Real-Time Collision Detection* §5.1.5: Voronoi regions of vertices, edges, face).
@@ -66,7 +70,7 @@ pub fn closest_point_barycentric(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> [f32; 3]
 pub struct MeshDistance<'a> {
     verts: &'a [f32],
     faces: &'a [[u32; 3]],
-    tree: kiddo::KdTree<f32, 3>,
+    tree: kiddo::ImmutableKdTree<f32, 3>,
 }
 
 /// Where a point's closest surface point is.
@@ -80,11 +84,14 @@ pub struct SurfacePoint {
 impl<'a> MeshDistance<'a> {
     /// Indexes the mesh (`verts` flat `V × 3`).
     pub fn new(verts: &'a [f32], faces: &'a [[u32; 3]]) -> Self {
-        let mut tree = kiddo::KdTree::with_capacity(faces.len());
-        for (i, f) in faces.iter().enumerate() {
-            let [a, b, c] = f.map(|k| vertex(verts, k));
-            tree.add(&((a + b + c) / 3.0).to_array(), i as u64);
-        }
+        let centroids: Vec<[f32; 3]> = faces
+            .iter()
+            .map(|f| {
+                let [a, b, c] = f.map(|k| vertex(verts, k));
+                ((a + b + c) / 3.0).to_array()
+            })
+            .collect();
+        let tree = kiddo::ImmutableKdTree::new_from_slice(&centroids);
         Self { verts, faces, tree }
     }
 
