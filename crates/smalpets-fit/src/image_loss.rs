@@ -55,13 +55,30 @@ fn blur(shape: ImageShape, src: &[f32], tmp: &mut [f32], dst: &mut [f32]) {
     let (w, h, c) = (shape.width, shape.height, shape.channels);
     let r = RADIUS as isize;
     let row_len = w * c;
-    // Horizontal pass.
+    // Horizontal pass. Away from the borders every tap of an output is the row shifted
+    // by a whole pixel, so the interior is 11 shifted multiply-adds over the flat row
+    // (vectorised); the 2 × RADIUS border pixels sum their in-image taps one by one.
+    let (inner, border) = if w >= 2 * RADIUS {
+        (RADIUS..w - RADIUS, (0..RADIUS).chain(w - RADIUS..w))
+    } else {
+        (0..0, (0..w).chain(0..0))
+    };
+    let interior = inner.start * c..inner.end * c;
     tmp[..h * row_len]
         .par_chunks_mut(row_len)
         .zip(src[..h * row_len].par_chunks(row_len))
         .with_min_len(BLUR_ROWS)
         .for_each(|(out, row)| {
-            for x in 0..w {
+            if !inner.is_empty() {
+                let mid = &mut out[interior.clone()];
+                mid.iter_mut().for_each(|v| *v = 0.0);
+                for (t, &kt) in k.iter().enumerate() {
+                    for (o, v) in mid.iter_mut().zip(&row[t * c..]) {
+                        *o += kt * v;
+                    }
+                }
+            }
+            for x in border.clone() {
                 let lo = (x as isize - r).max(0) as usize;
                 let hi = (x as isize + r).min(w as isize - 1) as usize;
                 for ch in 0..c {
@@ -315,6 +332,47 @@ mod tests {
             "too few entries away from L1 ties"
         );
         assert!(max_rel < 1e-3, "max relative gradient error {max_rel}");
+    }
+
+    #[test]
+    fn blur_is_the_zero_padded_2d_convolution_at_every_width() {
+        // Narrower than the window, exactly two radii, and wide: the interior and the
+        // border paths of the horizontal pass.
+        let k = window();
+        for (width, height, channels) in [(3, 4, 1), (10, 6, 3), (11, 12, 2), (37, 9, 3)] {
+            let shape = ImageShape {
+                width,
+                height,
+                channels,
+            };
+            let (src, _) = random_pair(shape, width as u64);
+            let (mut tmp, mut dst) = (vec![0.0; shape.len()], vec![0.0; shape.len()]);
+            blur(shape, &src, &mut tmp, &mut dst);
+            let r = RADIUS as isize;
+            for y in 0..height as isize {
+                for x in 0..width as isize {
+                    for ch in 0..channels {
+                        let mut want = 0.0f64;
+                        for dy in -r..=r {
+                            for dx in -r..=r {
+                                let (xx, yy) = (x + dx, y + dy);
+                                if xx < 0 || yy < 0 || xx >= width as isize || yy >= height as isize
+                                {
+                                    continue;
+                                }
+                                let v = src[(yy as usize * width + xx as usize) * channels + ch];
+                                want += (k[(dx + r) as usize] * k[(dy + r) as usize] * v) as f64;
+                            }
+                        }
+                        let got = dst[(y as usize * width + x as usize) * channels + ch];
+                        assert!(
+                            (got as f64 - want).abs() < 1e-5,
+                            "{width}x{height}x{channels} at ({x}, {y}, {ch}): {got} vs {want}"
+                        );
+                    }
+                }
+            }
+        }
     }
 
     #[test]
