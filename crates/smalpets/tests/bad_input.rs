@@ -557,6 +557,7 @@ fn bench_rejects_impossible_sizes() {
     c.fails(&["bench", "lbs", "--verts", "0"], &["--verts"], None);
     c.fails(&["bench", "raster", "--n", "99999999999"], &["--n"], None);
     c.fails(&["bench", "raster", "--iters", "0"], &["--iters"], None);
+    c.fails(&["bench", "fit", "--iters", "0"], &["--iters"], None);
 }
 
 /// PNG bytes of an image.

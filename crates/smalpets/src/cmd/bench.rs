@@ -4,6 +4,7 @@
 use std::time::Instant;
 
 mod animate;
+mod fit;
 mod lbs;
 mod raster;
 
@@ -19,6 +20,9 @@ pub enum BenchCommand {
     /// Time one animation frame of a synthetic 50k-Gaussian avatar: LBS + face frames +
     /// face-based skinning (K = 10), and the forward render at 256², with the frame rate.
     Animate(animate::AnimateArgs),
+    /// Time one training iteration of Stage I and of Stage II (everything a step does,
+    /// not only the rasterizer) on the demo's dog asset at a preset's image size.
+    Fit(fit::FitArgs),
 }
 
 pub fn run(c: BenchCommand) -> anyhow::Result<()> {
@@ -26,6 +30,7 @@ pub fn run(c: BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Raster(a) => raster::run(a),
         BenchCommand::Lbs(a) => lbs::run(a),
         BenchCommand::Animate(a) => animate::run(a),
+        BenchCommand::Fit(a) => fit::run(a),
     }
 }
 

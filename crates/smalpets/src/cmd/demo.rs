@@ -63,11 +63,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 /// Exports the built-in dog with a procedural coat as `demo-dog.glb` and fits an
 /// avatar to it into `avatar/` (replacing the avatar of an earlier demo run).
 pub fn fit_demo_avatar(dir: &Path, preset: super::fit::PresetArg) -> anyhow::Result<()> {
-    let model = quadruped::builtin();
-    let params = pose_params(model, Some("dog"), &[], &[])?;
-    let verts = Lbs::new().forward(model, &params)?.verts.clone();
-    let glb = dir.join("demo-dog.glb");
-    super::model::mesh_out::write_coloured_glb(&glb, &verts, &model.faces, &coat(&verts))?;
+    let glb = write_demo_dog(dir)?;
     println!("wrote {}", glb.display());
     let out = dir.join("avatar");
     if out.join("avatar.safetensors").exists() {
@@ -95,6 +91,17 @@ pub fn fit_demo_avatar(dir: &Path, preset: super::fit::PresetArg) -> anyhow::Res
         out.join("avatar.safetensors").display()
     );
     Ok(())
+}
+
+/// Writes the built-in dog with its procedural coat into `dir` as `demo-dog.glb`, the
+/// demo's asset (and `bench fit`'s).
+pub fn write_demo_dog(dir: &Path) -> anyhow::Result<PathBuf> {
+    let model = quadruped::builtin();
+    let params = pose_params(model, Some("dog"), &[], &[])?;
+    let verts = Lbs::new().forward(model, &params)?.verts.clone();
+    let glb = dir.join("demo-dog.glb");
+    super::model::mesh_out::write_coloured_glb(&glb, &verts, &model.faces, &coat(&verts))?;
+    Ok(glb)
 }
 
 /// Animates the demo avatar walking into `walk.gif`.
