@@ -70,21 +70,7 @@ pub fn fit_demo_avatar(dir: &Path, preset: super::fit::PresetArg) -> anyhow::Res
         std::fs::remove_dir_all(&out)
             .with_context(|| format!("cannot replace the earlier demo avatar {}", out.display()))?;
     }
-    super::fit::run(super::fit::Args {
-        asset: Some(glb),
-        views: None,
-        photo: Default::default(),
-        smal: Default::default(),
-        family: "dog".into(),
-        preset,
-        options: Vec::new(),
-        seed: 0,
-        output: out.clone(),
-        checkpoint_every: 0,
-        resume: false,
-        quiet: false,
-        json: false,
-    })?;
+    fit_demo_dog(glb, &out, preset, Vec::new(), false)?;
     println!(
         "wrote the avatar {} (see preview.png there; `smalpets info {}`)",
         out.display(),
@@ -102,6 +88,32 @@ pub fn write_demo_dog(dir: &Path) -> anyhow::Result<PathBuf> {
     let glb = dir.join("demo-dog.glb");
     super::model::mesh_out::write_coloured_glb(&glb, &verts, &model.faces, &coat(&verts))?;
     Ok(glb)
+}
+
+/// `smalpets fit` on the demo's asset `glb` into `out`, with `options` (`NAME=VALUE`)
+/// over `preset`: the demo's fit, and `bench fit`'s.
+pub fn fit_demo_dog(
+    glb: PathBuf,
+    out: &Path,
+    preset: super::fit::PresetArg,
+    options: Vec<String>,
+    quiet: bool,
+) -> anyhow::Result<()> {
+    super::fit::run(super::fit::Args {
+        asset: Some(glb),
+        views: None,
+        photo: Default::default(),
+        smal: Default::default(),
+        family: "dog".into(),
+        preset,
+        options,
+        seed: 0,
+        output: out.to_path_buf(),
+        checkpoint_every: 0,
+        resume: false,
+        quiet,
+        json: false,
+    })
 }
 
 /// Animates the demo avatar walking into `walk.gif`.

@@ -9,9 +9,8 @@
 
 use anyhow::Context;
 
-use super::super::demo::write_demo_dog;
+use super::super::demo::{fit_demo_dog, write_demo_dog};
 use super::super::fit::PresetArg;
-use smalpets_fit::options::{FitOptions, Preset};
 
 #[derive(Debug, clap::Args)]
 pub struct FitArgs {
@@ -33,30 +32,22 @@ pub fn run(a: FitArgs) -> anyhow::Result<()> {
     let dir = tempfile::tempdir().context("cannot make a temporary folder")?;
     let glb = write_demo_dog(dir.path())?;
     let out = dir.path().join("avatar");
-    let preset = Preset::from(a.preset);
-    super::super::fit::run(super::super::fit::Args {
-        asset: Some(glb),
-        views: None,
-        photo: Default::default(),
-        smal: Default::default(),
-        family: "dog".into(),
-        preset: a.preset,
-        options: vec![
+    fit_demo_dog(
+        glb,
+        &out,
+        a.preset,
+        vec![
             format!("stage1_iters={}", a.iters),
             format!("stage2_iters={}", a.iters),
         ],
-        seed: 0,
-        output: out.clone(),
-        checkpoint_every: 0,
-        resume: false,
-        quiet: true,
-        json: false,
-    })?;
+        true,
+    )?;
     let path = out.join("report.json");
     let report: serde_json::Value = serde_json::from_slice(
         &std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?,
     )?;
-    let opts = FitOptions::preset(preset);
+    // What ran, as the fit recorded it.
+    let opts = &report["options"];
     let stage = |name: &str| {
         let s = &report["stages"][name];
         let ms = 1e3 * s["seconds"].as_f64().unwrap_or(0.0) / a.iters as f64;
@@ -68,9 +59,9 @@ pub fn run(a: FitArgs) -> anyhow::Result<()> {
         println!(
             "{}",
             serde_json::json!({
-                "preset": opts.preset,
-                "image_size": opts.image_size,
-                "sh_degree": opts.sh_degree,
+                "preset": opts["preset"],
+                "image_size": opts["image_size"],
+                "sh_degree": opts["sh_degree"],
                 "threads": rayon::current_num_threads(),
                 "iters": a.iters,
                 "stage1": { "ms_per_iter": ms1, "gaussians": n1 },
@@ -81,9 +72,9 @@ pub fn run(a: FitArgs) -> anyhow::Result<()> {
     }
     println!(
         "fit iteration on the demo dog (96 views), preset {}: {} px, SH degree {}, {} threads, {} iterations per stage",
-        serde_json::json!(opts.preset).as_str().unwrap_or_default(),
-        opts.image_size,
-        opts.sh_degree,
+        opts["preset"].as_str().unwrap_or_default(),
+        opts["image_size"],
+        opts["sh_degree"],
         rayon::current_num_threads(),
         a.iters
     );
