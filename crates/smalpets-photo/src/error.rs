@@ -41,6 +41,12 @@ pub enum PhotoError {
     /// The fit schedule names no starting pose the model can take.
     #[error("the body fit has no starting pose that exists for this body model")]
     NoHypothesis,
+    /// The salient-object network failed on the photo.
+    #[error("{}: automatic segmentation failed", path.display())]
+    Model {
+        path: PathBuf,
+        source: smalpets_models::ModelError,
+    },
     /// Posing the body model failed (a model/parameter mismatch).
     #[error("the body fit to the photo failed: {0}")]
     Body(#[from] smalpets_smal::SmalError),

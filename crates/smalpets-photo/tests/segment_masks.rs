@@ -6,26 +6,15 @@
 //! protocol). The tiger photo is scored too, against rembg's cut-out of it (not a human
 //! mask, but a reference). Prints the per-image IoU and time; run with `--nocapture`.
 
+mod common;
+
 use std::path::Path;
 use std::time::Instant;
 
+use common::{Case, gray, grown_box, iou};
 use image::GrayImage;
 use smalpets_core::testdata::shared;
-use smalpets_photo::segment::{Rect, foreground};
-
-struct Case {
-    group: &'static str,
-    name: String,
-    photo: image::RgbaImage,
-    truth: GrayImage,
-    ignore: Option<GrayImage>,
-}
-
-fn gray(p: &Path) -> GrayImage {
-    image::open(p)
-        .unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-        .to_luma8()
-}
+use smalpets_photo::segment::foreground;
 
 fn cases() -> Vec<Case> {
     let mut out = Vec::new();
@@ -38,7 +27,7 @@ fn cases() -> Vec<Case> {
         let at =
             |kind: &str, ext: &str| shared(&format!("testdata/masked/{kind}_oxford_{n}.{ext}"));
         out.push(Case {
-            group: "oxford",
+            source: "oxford",
             name: format!("oxford {n}"),
             photo: image::open(at("image", "jpg")).unwrap().to_rgba8(),
             truth: gray(&at("mask", "png")),
@@ -52,7 +41,7 @@ fn cases() -> Vec<Case> {
             ))
         };
         out.push(Case {
-            group: "davis",
+            source: "davis",
             name: format!("davis libby {f:05}"),
             photo: image::open(at("image", "jpg")).unwrap().to_rgba8(),
             truth: gray(&at("mask", "png")),
@@ -69,7 +58,7 @@ fn cases() -> Vec<Case> {
         image::Luma([cut_out.get_pixel(x, y)[3]])
     });
     out.push(Case {
-        group: "cut-out",
+        source: "cut-out",
         name: "tiger (vs rembg cut-out)".into(),
         photo: image::open(shared(
             "testdata/images/tiger_white_lying__rembg_animal-1.jpg",
@@ -82,40 +71,6 @@ fn cases() -> Vec<Case> {
     out
 }
 
-/// IoU of two binary masks over the pixels not marked in `ignore`.
-fn iou(pred: &GrayImage, truth: &GrayImage, ignore: Option<&GrayImage>) -> f64 {
-    let (mut inter, mut union) = (0u64, 0u64);
-    for (i, (p, t)) in pred.pixels().zip(truth.pixels()).enumerate() {
-        if ignore.is_some_and(|m| m.as_raw()[i] >= 128) {
-            continue;
-        }
-        let (p, t) = (p[0] >= 128, t[0] >= 128);
-        inter += u64::from(p && t);
-        union += u64::from(p || t);
-    }
-    inter as f64 / union.max(1) as f64
-}
-
-/// The bounding box of `m`'s foreground, grown by 5 % of its size on each side.
-fn grown_box(m: &GrayImage) -> Rect {
-    let (w, h) = m.dimensions();
-    let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
-    for (x, y, p) in m.enumerate_pixels() {
-        if p[0] >= 128 {
-            (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x + 1), y1.max(y + 1));
-        }
-    }
-    let (mx, my) = ((x1 - x0) / 20, (y1 - y0) / 20);
-    let (x0, y0) = (x0.saturating_sub(mx), y0.saturating_sub(my));
-    let (x1, y1) = ((x1 + mx).min(w), (y1 + my).min(h));
-    Rect {
-        x: x0,
-        y: y0,
-        w: x1 - x0,
-        h: y1 - y0,
-    }
-}
-
 #[test]
 fn automatic_masks_match_the_human_masks() {
     let cases = cases();
@@ -123,7 +78,7 @@ fn automatic_masks_match_the_human_masks() {
     for c in &cases {
         for rect in [None, Some(grown_box(&c.truth))] {
             let t = Instant::now();
-            let got = foreground(&c.photo, None, rect, Path::new(&c.name));
+            let got = foreground(&c.photo, None, rect, None, Path::new(&c.name));
             let ms = t.elapsed().as_secs_f64() * 1e3;
             let score = match &got {
                 Ok(f) => iou(&f.mask, &c.truth, c.ignore.as_ref()),
@@ -134,7 +89,7 @@ fn automatic_masks_match_the_human_masks() {
             };
             let how = if rect.is_some() { "rect" } else { "auto" };
             println!("{:<32} {how}: IoU {score:.3}  ({ms:.0} ms)", c.name);
-            scores.push((c.group, rect.is_some(), score));
+            scores.push((c.source, rect.is_some(), score));
         }
     }
     let mean = |group: &str, rect: bool| {

@@ -46,6 +46,9 @@ pub enum Command {
     Animate(crate::cmd::animate::Args),
     /// Render an avatar: a still picture or a turntable.
     Render(crate::cmd::render::Args),
+    /// List and install the learned models (the salient-object segmenter of `fit --image`).
+    #[command(subcommand)]
+    Models(crate::cmd::models::ModelsCommand),
     /// Measure the speed of the hot paths (rasterizer, LBS, animation frames).
     #[command(subcommand)]
     Bench(crate::cmd::bench::BenchCommand),

@@ -29,6 +29,7 @@ fn fast_fit_of_the_cartoon_dog_photo() {
             "proxy.glb",
             "photo_view.png",
             "turntable.gif",
+            "avatar_mask.png",
         ],
     );
     let report = &fit.report;
@@ -68,6 +69,30 @@ fn fast_fit_of_the_cartoon_dog_photo() {
         report["stages"]["stage2"].is_object(),
         "the normal fit ran on the proxy"
     );
+    // avatar_mask.png against the photo's own alpha (the cut-out's, not the program's),
+    // over the whole photo at its size.
+    let photo = image::open(shared(
+        "testdata/images/dog_cartoon_cg__threestudio_dog1_rgba.png",
+    ))
+    .unwrap()
+    .to_rgba8();
+    let drawn = image::open(fit.out.join("avatar_mask.png"))
+        .unwrap()
+        .to_luma8();
+    assert_eq!(
+        drawn.dimensions(),
+        photo.dimensions(),
+        "at the photo's size"
+    );
+    let (mut inter, mut union) = (0u32, 0u32);
+    for (m, p) in drawn.pixels().zip(photo.pixels()) {
+        let (m, t) = (m[0] >= 128, p[3] >= 128);
+        inter += u32::from(m && t);
+        union += u32::from(m || t);
+    }
+    let mask_iou = f64::from(inter) / f64::from(union.max(1));
+    eprintln!("avatar_mask.png vs the photo's alpha: IoU {mask_iou:.3}");
+    assert!(mask_iou > 0.8, "avatar_mask.png vs alpha: IoU {mask_iou}");
     let t = &p["texture"];
     assert_eq!(
         t["seen"].as_u64().unwrap()

@@ -81,14 +81,7 @@ pub fn several_animals(fg: &[bool], w: usize, h: usize) -> bool {
     if b.area * 2 < a.area || b.area * 50 < w * h {
         return false;
     }
-    // Empty pixels between the boxes along an axis (negative when they overlap there).
-    let gap = |a0: usize, a1: usize, b0: usize, b1: usize| {
-        (b0 as isize - a1 as isize).max(a0 as isize - b1 as isize) - 1
-    };
-    let gap = gap(a.bbox.0, a.bbox.2, b.bbox.0, b.bbox.2)
-        .max(gap(a.bbox.1, a.bbox.3, b.bbox.1, b.bbox.3));
-    let extent = (b.bbox.2 - b.bbox.0).max(b.bbox.3 - b.bbox.1) as isize + 1;
-    gap * 5 > extent
+    !near(a.bbox, b.bbox, false)
 }
 
 /// Keeps only the largest foreground component and fills its holes (background regions
@@ -98,7 +91,33 @@ pub fn largest_filled(fg: &[bool], w: usize, h: usize) -> Vec<bool> {
     let Some(best) = (0..sizes.len()).max_by_key(|&i| sizes[i]) else {
         return vec![false; w * h];
     };
-    let keep: Vec<bool> = lab.iter().map(|&l| l == best as u32).collect();
+    filled(lab.iter().map(|&l| l == best as u32).collect(), w, h)
+}
+
+/// Keeps the foreground components that touch `anchor` (the largest when none does) and
+/// fills their holes: the same pieces as before a re-cut that may have grown islands.
+pub fn anchored_filled(fg: &[bool], anchor: &[bool], w: usize, h: usize) -> Vec<bool> {
+    let (lab, sizes) = label(fg, w, h, true);
+    let mut kept = vec![false; sizes.len()];
+    for (&l, &a) in lab.iter().zip(anchor) {
+        if a && l != u32::MAX {
+            kept[l as usize] = true;
+        }
+    }
+    if !kept.contains(&true) {
+        return largest_filled(fg, w, h);
+    }
+    filled(
+        lab.iter()
+            .map(|&l| l != u32::MAX && kept[l as usize])
+            .collect(),
+        w,
+        h,
+    )
+}
+
+/// `keep` with its holes (background regions that do not reach the border) filled.
+fn filled(keep: Vec<bool>, w: usize, h: usize) -> Vec<bool> {
     let bg: Vec<bool> = keep.iter().map(|k| !k).collect();
     let (blab, bsizes) = label(&bg, w, h, false);
     let mut touches = vec![false; bsizes.len()];
@@ -112,6 +131,84 @@ pub fn largest_filled(fg: &[bool], w: usize, h: usize) -> Vec<bool> {
     (0..w * h)
         .map(|p| keep[p] || !touches[blab[p] as usize])
         .collect()
+}
+
+/// What a labelling holds, by [`animal`].
+#[derive(Debug, PartialEq)]
+pub enum Found {
+    Nothing,
+    /// The animal's pixels, holes filled.
+    One(Vec<bool>),
+    /// Another component, far from the animal, is as large as it.
+    Several,
+}
+
+/// The one animal of a labelling: the component with the most `weight` (a network's
+/// foreground probability: what it is surest of, not what is largest) and every
+/// component near it, an animal being cut in pieces by a post, a leash or a fence wire.
+/// Small far components are scene and dropped; a far one as large as the animal is a
+/// second animal.
+pub fn animal(fg: &[bool], weight: &[f32], w: usize, h: usize) -> Found {
+    let (lab, sizes) = label(fg, w, h, true);
+    let mut mass = vec![0.0f32; sizes.len()];
+    let mut boxes = vec![(usize::MAX, usize::MAX, 0, 0); sizes.len()];
+    for (p, &l) in lab.iter().enumerate() {
+        if l != u32::MAX {
+            let (x, y) = (p % w, p / w);
+            mass[l as usize] += weight[p];
+            let b = &mut boxes[l as usize];
+            *b = (b.0.min(x), b.1.min(y), b.2.max(x), b.3.max(y));
+        }
+    }
+    let Some(best) = (0..sizes.len()).max_by(|&a, &b| mass[a].total_cmp(&mass[b])) else {
+        return Found::Nothing;
+    };
+    let mut kept = vec![false; sizes.len()];
+    kept[best] = true;
+    let (mut group, mut area) = (boxes[best], sizes[best]);
+    // Grow the group until no component is near it (joining one can bring others near).
+    loop {
+        let near = (0..sizes.len()).find(|&i| !kept[i] && near(group, boxes[i], true));
+        let Some(i) = near else { break };
+        kept[i] = true;
+        area += sizes[i];
+        let b = boxes[i];
+        group = (
+            group.0.min(b.0),
+            group.1.min(b.1),
+            group.2.max(b.2),
+            group.3.max(b.3),
+        );
+    }
+    let rival =
+        (0..sizes.len()).any(|i| !kept[i] && sizes[i] * 2 >= area && sizes[i] * 50 >= w * h);
+    if rival {
+        return Found::Several;
+    }
+    Found::One(filled(
+        lab.iter()
+            .map(|&l| l != u32::MAX && kept[l as usize])
+            .collect(),
+        w,
+        h,
+    ))
+}
+
+/// Whether box `b` (inclusive) lies within a fifth of its own extent of box `a` (of the
+/// larger of the two extents, with `either`): a piece of the same animal, not a thing
+/// beside it.
+fn near(a: (usize, usize, usize, usize), b: (usize, usize, usize, usize), either: bool) -> bool {
+    let gap = |a0: usize, a1: usize, b0: usize, b1: usize| {
+        (b0 as isize - a1 as isize).max(a0 as isize - b1 as isize) - 1
+    };
+    let gap = gap(a.0, a.2, b.0, b.2).max(gap(a.1, a.3, b.1, b.3));
+    let extent = |b: (usize, usize, usize, usize)| (b.2 - b.0).max(b.3 - b.1) as isize + 1;
+    let extent = if either {
+        extent(a).max(extent(b))
+    } else {
+        extent(b)
+    };
+    gap * 5 <= extent
 }
 
 #[cfg(test)]
@@ -181,6 +278,64 @@ mod tests {
         assert!(
             !several_animals(&near, w, h),
             "split by a thin post: one animal"
+        );
+    }
+
+    #[test]
+    fn the_animal_is_the_surest_component_with_the_pieces_beside_it() {
+        // A body cut by a post (column 5), a far speck of scene, and a far larger blob
+        // the network is unsure of (weight 0.1 against 0.9).
+        let (fg, w, h) = parse(&[
+            "#####.#####.........###########", //
+            "#####.#####.........###########", //
+            "#####.#####.........###########", //
+            "...............................", //
+            "................#..............", //
+        ]);
+        let weight: Vec<f32> = (0..w * h)
+            .map(|p| if p % w >= 20 { 0.1 } else { 0.9 })
+            .collect();
+        let (want, _, _) = parse(&[
+            "#####.#####....................", //
+            "#####.#####....................", //
+            "#####.#####....................", //
+            "...............................", //
+            "...............................", //
+        ]);
+        assert_eq!(
+            animal(&fg, &weight, w, h),
+            Found::Several,
+            "the unsure blob is as large as the animal: a second animal"
+        );
+        let small: Vec<bool> = fg
+            .iter()
+            .enumerate()
+            .map(|(p, &f)| f && (p % w < 20 || p / w == 0))
+            .collect();
+        assert_eq!(animal(&small, &weight, w, h), Found::One(want));
+        assert_eq!(animal(&[false; 6], &[0.5; 6], 3, 2), Found::Nothing);
+    }
+
+    #[test]
+    fn a_re_cut_keeps_the_pieces_it_was_anchored_to() {
+        let (fg, w, h) = parse(&[
+            "##..##..#", //
+            "##..##...", //
+        ]);
+        let (anchor, _, _) = parse(&[
+            "#....#...", //
+            ".........", //
+        ]);
+        let (want, _, _) = parse(&[
+            "##..##...", //
+            "##..##...", //
+        ]);
+        assert_eq!(anchored_filled(&fg, &anchor, w, h), want);
+        let none = vec![false; w * h];
+        assert_eq!(
+            anchored_filled(&fg, &none, w, h),
+            largest_filled(&fg, w, h),
+            "no anchor: the largest"
         );
     }
 }

@@ -31,11 +31,14 @@ pub enum Seed {
 }
 
 /// Where GrabCut starts: a seed per pixel and a spatial prior (a foreground probability
-/// per pixel, added to the unary terms as `−weight · log prior`).
+/// per pixel, added to the unary terms as `−weight · log prior`); the colour models'
+/// −log likelihoods enter scaled by `colour` (1 in the paper; less where the prior is
+/// the better judge, as a trained network's map is).
 pub struct Seeding {
     pub seeds: Vec<Seed>,
     pub prior: Vec<f32>,
     pub weight: f32,
+    pub colour: f32,
 }
 
 /// The 8 neighbours `(q, edge length)` of pixel `p` on a `w`×`h` grid.
@@ -129,7 +132,10 @@ pub fn grabcut(grid: &Grid, start: &Seeding, rounds: usize) -> Cut {
             }
             let c = &grid.lab[p];
             // Source = foreground: the source link is cut (paid) when p goes to the background.
-            let (mut cost_fg, mut cost_bg) = (f.neg_log_likelihood(c), b.neg_log_likelihood(c));
+            let (mut cost_fg, mut cost_bg) = (
+                start.colour * f.neg_log_likelihood(c),
+                start.colour * b.neg_log_likelihood(c),
+            );
             cost_fg -= start.weight * start.prior[p].ln();
             cost_bg -= start.weight * (1.0 - start.prior[p]).ln();
             let m = cost_fg.min(cost_bg);
@@ -192,6 +198,7 @@ mod tests {
             prior: vec![0.5; seeds.len()],
             seeds,
             weight: 0.0,
+            colour: 1.0,
         };
         let cut = grabcut(&grid, &start, 5);
         assert_eq!(cut.fg, disc);

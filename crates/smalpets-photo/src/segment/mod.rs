@@ -1,5 +1,7 @@
-//! The pet's foreground in a photo, without trained weights. In order of trust: the
-//! photo's own alpha channel, a mask the user gives, else automatic segmentation:
+//! The pet's foreground in a photo. In order of trust: the photo's own alpha channel, a
+//! mask the user gives, else automatic segmentation. With a salient-object network
+//! installed, its map is the graph cut's prior (`learned`); without one, the weight-free
+//! path:
 //! GrabCut (`grabcut`, on a Boykov–Kolmogorov min cut in `maxflow`) at a reduced
 //! resolution, inside any printed frame (`frame`). Where the animal is comes from the
 //! user's rectangle or, without one, from several starts (a saliency map built on the
@@ -17,6 +19,7 @@ mod components;
 mod frame;
 mod gmm;
 mod grabcut;
+mod learned;
 mod maxflow;
 mod prior;
 mod refine;
@@ -26,6 +29,7 @@ use std::path::Path;
 use std::str::FromStr;
 
 use image::{GrayImage, Luma, RgbaImage, imageops};
+use smalpets_models::SaliencyNet;
 
 use crate::PhotoError;
 use crate::mask_box::bounding_box;
@@ -46,6 +50,18 @@ pub struct Rect {
     pub y: u32,
     pub w: u32,
     pub h: u32,
+}
+
+impl Rect {
+    /// The rectangle as a half-open box `(x0, y0, x1, y1)` in photo pixels.
+    fn corners(self) -> region::PhotoBox {
+        (
+            self.x as f32,
+            self.y as f32,
+            (self.x + self.w) as f32,
+            (self.y + self.h) as f32,
+        )
+    }
 }
 
 impl FromStr for Rect {
@@ -74,8 +90,9 @@ pub enum ForegroundMethod {
     Alpha,
     /// The mask the user gave.
     GivenMask,
-    /// Automatic segmentation, seeded by the user's rectangle (`rect`) or by automatic starts.
-    Auto { rect: bool },
+    /// Automatic segmentation, seeded by the user's rectangle (`rect`) or by automatic
+    /// starts, with a salient-object network's map as its prior (`learned`) or without.
+    Auto { rect: bool, learned: bool },
 }
 
 /// The animal's mask at the photo's size: 255 on the animal, 0 elsewhere.
@@ -88,12 +105,13 @@ pub struct Foreground {
 /// The foreground of `photo` (read from `source`, named in errors): its alpha channel when
 /// it has a real one (some pixel more transparent than opaque: a merely translucent
 /// photo would give an all-foreground mask), else `given_mask` (which must have the
-/// photo's size), else automatic segmentation seeded by `rect` or by automatic starts. Masks are
-/// binarised at 128.
+/// photo's size), else automatic segmentation seeded by `rect` or by automatic starts,
+/// fused with `net`'s saliency when there is a network. Masks are binarised at 128.
 pub fn foreground(
     photo: &RgbaImage,
     given_mask: Option<&GrayImage>,
     rect: Option<Rect>,
+    net: Option<&SaliencyNet>,
     source: &Path,
 ) -> Result<Foreground, PhotoError> {
     let (w, h) = photo.dimensions();
@@ -118,10 +136,16 @@ pub fn foreground(
         let m = GrayImage::from_fn(w, h, |x, y| binary(m.get_pixel(x, y)[0]));
         (m, ForegroundMethod::GivenMask)
     } else {
+        check_rect(photo, rect, source)?;
+        let mask = match net {
+            Some(net) => learned::auto(photo, rect.map(Rect::corners), net, source)?,
+            None => auto(photo, rect, source)?,
+        };
         (
-            auto(photo, rect, source)?,
+            mask,
             ForegroundMethod::Auto {
                 rect: rect.is_some(),
+                learned: net.is_some(),
             },
         )
     };
@@ -140,8 +164,22 @@ impl ForegroundMethod {
         match self {
             ForegroundMethod::Alpha => "the alpha channel",
             ForegroundMethod::GivenMask => "the given mask",
-            ForegroundMethod::Auto { rect: true } => "automatic segmentation inside --rect",
-            ForegroundMethod::Auto { rect: false } => "automatic segmentation",
+            ForegroundMethod::Auto {
+                rect: true,
+                learned: true,
+            } => "automatic segmentation inside --rect (salient-object network and graph cut)",
+            ForegroundMethod::Auto {
+                rect: false,
+                learned: true,
+            } => "automatic segmentation (salient-object network and graph cut)",
+            ForegroundMethod::Auto {
+                rect: true,
+                learned: false,
+            } => "automatic segmentation inside --rect (graph cut)",
+            ForegroundMethod::Auto {
+                rect: false,
+                learned: false,
+            } => "automatic segmentation (graph cut)",
         }
     }
 
@@ -154,13 +192,29 @@ impl ForegroundMethod {
             ForegroundMethod::GivenMask => {
                 "the given mask is empty (no value reaches 128), so there is no foreground"
             }
-            ForegroundMethod::Auto { rect: true } => {
+            ForegroundMethod::Auto { rect: true, .. } => {
                 "automatic segmentation found no foreground inside the rectangle; pass --mask"
             }
-            ForegroundMethod::Auto { rect: false } => {
+            ForegroundMethod::Auto { rect: false, .. } => {
                 "automatic segmentation found no foreground; pass --rect around the animal, or --mask"
             }
         }
+    }
+}
+
+/// A rectangle must lie inside the photo.
+fn check_rect(photo: &RgbaImage, rect: Option<Rect>, source: &Path) -> Result<(), PhotoError> {
+    let (w, h) = photo.dimensions();
+    match rect {
+        Some(r) if r.x.saturating_add(r.w) > w || r.y.saturating_add(r.h) > h => {
+            Err(PhotoError::RectOutside {
+                path: source.to_path_buf(),
+                rect: r,
+                w,
+                h,
+            })
+        }
+        _ => Ok(()),
     }
 }
 
@@ -193,35 +247,15 @@ const SHED: f32 = 0.9;
 /// photo's resolution.
 fn auto(photo: &RgbaImage, rect: Option<Rect>, source: &Path) -> Result<GrayImage, PhotoError> {
     let (w, h) = photo.dimensions();
-    if let Some(r) = rect
-        && (r.x.saturating_add(r.w) > w || r.y.saturating_add(r.h) > h)
-    {
-        return Err(PhotoError::RectOutside {
-            path: source.to_path_buf(),
-            rect: r,
-            w,
-            h,
-        });
-    }
     let several = || PhotoError::SeveralAnimals {
         path: source.to_path_buf(),
     };
     let (grid, _, scale) = grid_of(photo, (0.0, 0.0, w as f32, h as f32));
     // Segment inside any uniform frame; the frame is background.
     let (fx0, fy0, fx1, fy1) = frame::interior(&grid);
-    let inside = (
-        fx0 as f32 / scale,
-        fy0 as f32 / scale,
-        fx1 as f32 / scale,
-        fy1 as f32 / scale,
-    );
+    let inside = in_photo((fx0, fy0, fx1, fy1), (0.0, 0.0), scale);
     let mut animal = match rect {
-        Some(r) => (
-            r.x as f32,
-            r.y as f32,
-            (r.x + r.w) as f32,
-            (r.y + r.h) as f32,
-        ),
+        Some(r) => r.corners(),
         None => {
             let inner = Grid {
                 w: fx1 - fx0,

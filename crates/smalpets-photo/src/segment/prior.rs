@@ -54,6 +54,7 @@ pub fn from_saliency(grid: &Grid) -> Seeding {
             .map(|&s| (1.0 / (1.0 + (-(s - t) * SALIENCY_SLOPE).exp())).clamp(0.05, 0.95))
             .collect(),
         weight: SALIENCY_WEIGHT,
+        colour: 1.0,
     }
 }
 
@@ -106,6 +107,7 @@ fn boxed(
         seeds,
         prior,
         weight,
+        colour: 1.0,
     }
 }
 

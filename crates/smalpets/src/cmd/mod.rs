@@ -10,6 +10,7 @@ pub mod export;
 pub mod fit;
 pub mod info;
 pub mod model;
+pub mod models;
 pub mod motions;
 pub mod pose;
 pub mod render;
@@ -30,6 +31,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Motions(a) => motions::run(a),
         Command::Animate(a) => animate::run(a),
         Command::Render(a) => render::run(a),
+        Command::Models(c) => models::run(c),
         Command::Bench(c) => bench::run(c),
     }
 }

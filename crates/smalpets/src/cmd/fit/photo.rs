@@ -23,6 +23,8 @@ use glam::{Affine3A, Mat4, Quat, Vec3};
 use image::{GrayImage, RgbaImage};
 use serde_json::{Value, json};
 use smalpets_core::camera::{Camera, scaled_to_long_side};
+use smalpets_models::SaliencyNet;
+use smalpets_models::store::HOW_TO_INSTALL;
 use smalpets_photo::camera::{animal_box, at_resolution, cropped, photo_camera};
 use smalpets_photo::keypoints::read_keypoints;
 use smalpets_photo::overlay::{fit_overlay, mask_iou, score_view};
@@ -70,6 +72,11 @@ pub struct PhotoArgs {
     /// 2D keypoints for --image (StanfordExtra / SMALify JSON), extra terms of the body fit.
     #[arg(long, requires = "image")]
     pub keypoints: Option<PathBuf>,
+    /// The salient-object model for automatic segmentation (an ONNX file of a model
+    /// `smalpets models list` names); default: the installed u2netp, else the
+    /// weight-free graph cut alone.
+    #[arg(long, requires = "image", value_name = "FILE")]
+    pub seg_model: Option<PathBuf>,
     /// Re-pose the body fitted to --image to the neutral standing pose before texturing
     /// and training (animations then start from a clean rest pose).
     #[arg(long, requires = "image")]
@@ -137,7 +144,12 @@ pub fn prepare(
         Some(m) => Some(mask_of(read_image(m, "mask")?)),
         None => None,
     };
-    let fg = foreground(&photo, given.as_ref(), a.rect, path)?;
+    let net = if given.is_none() {
+        saliency_net(a.seg_model.as_deref(), quiet)?
+    } else {
+        None
+    };
+    let fg = foreground(&photo, given.as_ref(), a.rect, net.as_ref(), path)?;
     let mask = fg.mask;
     write_png(
         &root.join("mask.png"),
@@ -191,7 +203,7 @@ pub fn prepare(
             proxy.texture.mirrored,
             proxy.texture.diffused
         );
-        if matches!(fg.method, ForegroundMethod::Auto { rect: false }) {
+        if matches!(fg.method, ForegroundMethod::Auto { rect: false, .. }) {
             eprintln!(
                 "photo: the foreground was found automatically; if the red outline in fit.png is not the animal, pass --rect x,y,w,h around it or --mask"
             );
@@ -227,6 +239,20 @@ pub fn prepare(
         canonical: a.canonical,
         report,
     })
+}
+
+/// The salient-object network automatic segmentation fuses with its graph cut: the file
+/// given, else the installed default; `None` (with one line saying how to install one)
+/// when there is none.
+fn saliency_net(file: Option<&Path>, quiet: bool) -> anyhow::Result<Option<SaliencyNet>> {
+    if let Some(f) = file {
+        return Ok(Some(SaliencyNet::from_file(f)?));
+    }
+    let net = SaliencyNet::installed(None)?;
+    if net.is_none() && !quiet {
+        eprintln!("photo: {HOW_TO_INSTALL}");
+    }
+    Ok(net)
 }
 
 /// The photo and mask at the size of `camera`.
@@ -393,6 +419,7 @@ pub fn finish(
     };
     let scored = at(train_size)?;
     write_png(&root.join("photo_view.png"), &at(SCORE_SIZE)?.sheet())?;
+    write_avatar_mask(&prep, avatar, camera_from_normalized, &mut raster, root)?;
     let score = |(rgb, alpha): &(Vec<f32>, Vec<f32>)| {
         json!(score_view(rgb, alpha, &scored.photo, &scored.mask))
     };
@@ -413,6 +440,35 @@ pub fn finish(
         "training_view_weight": PHOTO_VIEW_WEIGHT,
     });
     Ok(report)
+}
+
+/// `avatar_mask.png`: the avatar's silhouette (coverage ≥ ½) through the photo's own
+/// camera at the photo's size, for scoring the avatar against a mask drawn by a person
+/// rather than against the program's own.
+fn write_avatar_mask(
+    prep: &Prepared,
+    avatar: &Gaussians,
+    camera_from_normalized: Affine3A,
+    raster: &mut Rasterizer,
+    root: &Path,
+) -> anyhow::Result<()> {
+    let cam = Camera {
+        camera_from_world: camera_from_normalized,
+        ..prep.camera
+    };
+    let out = raster.render(avatar, &cam, &RenderOptions::default())?;
+    let (w, h) = (cam.width(), cam.height());
+    let mask = GrayImage::from_fn(w, h, |x, y| {
+        image::Luma([if out.alpha[(y * w + x) as usize] >= 0.5 {
+            255
+        } else {
+            0
+        }])
+    });
+    write_png(
+        &root.join("avatar_mask.png"),
+        &image::DynamicImage::ImageLuma8(mask).to_rgba8(),
+    )
 }
 
 fn over_white(rgb: &[f32], alpha: &[f32], w: u32, h: u32) -> RgbaImage {

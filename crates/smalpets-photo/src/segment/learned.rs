@@ -1,0 +1,206 @@
+//! Automatic segmentation with a learned salient-object map (U²-Net, `smalpets-models`)
+//! fused into the colour graph cut: the network's probability is GrabCut's spatial prior
+//! and its seeds, the colour models (down-weighted: on a dark dog in a dark garden they
+//! lose the body) and the contrast-sensitive edges place the outline, and the frame and
+//! a drawn rectangle work as in the weight-free path. The animal is then chosen among
+//! the cut's components ([`components::animal`]): what the network is surest of, with the
+//! pieces an occluder cut off it. The network sees the photo squashed to 320×320, so a
+//! small animal is a few dozen of its pixels: its box is looked at again zoomed, and the
+//! looks are averaged (a zoomed crop alone sometimes loses what the whole view saw).
+//!
+//! The outline is not re-cut at full resolution: on the DAVIS frames the colour-only
+//! band cut moved it off the animal more often than onto it (mean IoU 0.770 without,
+//! 0.763 with; the Oxford photos the same either way).
+
+use image::{GrayImage, RgbaImage};
+use smalpets_models::SaliencyNet;
+use smalpets_models::saliency::SaliencyMap;
+
+use super::components::Found;
+use super::grabcut::{Grid, Seed, Seeding, grabcut};
+use super::region::{PhotoBox, area, grid_of, grown, in_grid, in_photo};
+use super::{AUTO_BOX_MARGIN, ROUNDS, ZOOM_MARGIN, components, finish, frame};
+use crate::PhotoError;
+use crate::mask_box::bounding_box;
+
+/// Weight of the network's prior in GrabCut's unary term. Against GrabCut's smoothing
+/// (γ = 50 per edge) a weight of 4 cut thin legs and tails off; the mean IoU over the
+/// human-masked photos rose from 0.749 (4) to 0.763 (20)
+/// and no further at 50 or 100.
+const NET_WEIGHT: f32 = 20.0;
+/// Weight of the colour models' likelihoods: below GrabCut's 1, the network outranks them.
+const COLOUR_WEIGHT: f32 = 0.5;
+/// The prior is kept off 0 and 1, so colour and edges can still move the outline.
+const NET_FLOOR: f32 = 0.02;
+/// Most zoomed looks after the first (a third changed nothing).
+const NET_PASSES: usize = 2;
+/// A zoomed look pays when it shows the network the animal at this factor or more.
+const NET_ZOOM_GAIN: f32 = 1.5;
+
+/// The photo-sized mask of the one animal in `photo`, inside `rect` when given.
+pub(super) fn auto(
+    photo: &RgbaImage,
+    rect: Option<PhotoBox>,
+    net: &SaliencyNet,
+    source: &std::path::Path,
+) -> Result<GrayImage, PhotoError> {
+    let (w, h) = photo.dimensions();
+    let (whole, _, whole_scale) = grid_of(photo, (0.0, 0.0, w as f32, h as f32));
+    let inside = in_photo(frame::interior(&whole), (0.0, 0.0), whole_scale);
+    let several = || PhotoError::SeveralAnimals {
+        path: source.to_path_buf(),
+    };
+    // Coarse: the network on the frame's inside (or around the rectangle).
+    let view = match rect {
+        Some(r) => grown(r, ZOOM_MARGIN, inside),
+        None => inside,
+    };
+    let mut looks = vec![look(photo, view, net, source)?];
+    let mut done = cut(photo, view, rect, &looks);
+    let mut last = view;
+    let side = |b: PhotoBox| (b.2 - b.0).max(b.3 - b.1);
+    for _ in 0..NET_PASSES {
+        let fg = match &done.found {
+            Found::Nothing => break,
+            Found::Several => return Err(several()),
+            Found::One(fg) => fg,
+        };
+        let Some(b) = bounding_box(fg.iter().copied(), done.grid.w) else {
+            break;
+        };
+        let origin = (done.region.0 as f32, done.region.1 as f32);
+        let animal = grown(in_photo(b, origin, done.scale), AUTO_BOX_MARGIN, inside);
+        let zoomed = grown(animal, ZOOM_MARGIN, inside);
+        if side(view) < NET_ZOOM_GAIN * side(zoomed) || box_iou(zoomed, last) > 0.9 {
+            break;
+        }
+        looks.push(look(photo, zoomed, net, source)?);
+        let next = cut(photo, zoomed, rect, &looks);
+        match next.found {
+            Found::Several => return Err(several()),
+            Found::Nothing => break,
+            Found::One(_) => (done, last) = (next, zoomed),
+        }
+    }
+    let fg = match &done.found {
+        Found::One(fg) => fg,
+        Found::Several => return Err(several()),
+        Found::Nothing => return Ok(GrayImage::new(w, h)),
+    };
+    Ok(finish(
+        photo,
+        fg,
+        (done.grid.w, done.grid.h),
+        done.region,
+        done.scale,
+        None,
+    ))
+}
+
+/// Intersection over union of two boxes.
+fn box_iou(a: PhotoBox, b: PhotoBox) -> f32 {
+    let i = (a.2.min(b.2) - a.0.max(b.0)).max(0.0) * (a.3.min(b.3) - a.1.max(b.1)).max(0.0);
+    i / (area(a) + area(b) - i).max(f32::MIN_POSITIVE)
+}
+
+/// One cut over a view: its grid, the grid's photo region and scale, and what it found.
+struct ViewCut {
+    grid: Grid,
+    region: (u32, u32, u32, u32),
+    scale: f32,
+    found: Found,
+}
+
+/// The network's map of a region of the photo (pixels `(x0, y0, w, h)`).
+struct Look {
+    map: SaliencyMap,
+    region: (u32, u32, u32, u32),
+}
+
+impl Look {
+    /// The foreground probability at photo point `(x, y)`, if the look saw it.
+    fn at(&self, x: f32, y: f32) -> Option<f32> {
+        let (x0, y0, w, h) = self.region;
+        let (u, v) = ((x - x0 as f32) / w as f32, (y - y0 as f32) / h as f32);
+        ((0.0..=1.0).contains(&u) && (0.0..=1.0).contains(&v)).then(|| self.map.at(u, v))
+    }
+
+    /// The mean probability of the `looks` that saw photo point `(x, y)` (0 if none did).
+    fn mean(looks: &[Look], x: f32, y: f32) -> f32 {
+        let (sum, n) = looks
+            .iter()
+            .filter_map(|l| l.at(x, y))
+            .fold((0.0, 0), |(s, n), p| (s + p, n + 1));
+        if n == 0 { 0.0 } else { sum / n as f32 }
+    }
+}
+
+/// The network's look at `view` (photo pixels, rounded out as the cut's grid is).
+fn look(
+    photo: &RgbaImage,
+    view: PhotoBox,
+    net: &SaliencyNet,
+    source: &std::path::Path,
+) -> Result<Look, PhotoError> {
+    let (_, region, _) = grid_of(photo, view);
+    let (x0, y0, rw, rh) = region;
+    let map = net
+        .predict(photo, (x0, y0, x0 + rw, y0 + rh))
+        .map_err(|e| PhotoError::Model {
+            path: source.to_path_buf(),
+            source: e,
+        })?;
+    Ok(Look { map, region })
+}
+
+/// GrabCut over `view` (photo pixels) with the mean of the `looks` as its prior;
+/// outside `rect`, when given, is certain background.
+fn cut(photo: &RgbaImage, view: PhotoBox, rect: Option<PhotoBox>, looks: &[Look]) -> ViewCut {
+    let (grid, region, scale) = grid_of(photo, view);
+    let (x0, y0, _, _) = region;
+    let inner = rect.map(|r| in_grid(r, (x0 as f32, y0 as f32), scale));
+    let start = seeding(&grid, (x0 as f32, y0 as f32), scale, looks, inner);
+    let cut = grabcut(&grid, &start, ROUNDS);
+    let found = components::animal(&cut.fg, &start.prior, grid.w, grid.h);
+    ViewCut {
+        grid,
+        region,
+        scale,
+        found,
+    }
+}
+
+/// GrabCut's start from the looks over a grid at `origin` (photo pixels) with `scale`
+/// grid pixels per photo pixel: probable foreground where the network says more likely
+/// than not, its probability as the prior, certain background outside `rect` (grid
+/// pixels) when there is one.
+fn seeding(
+    grid: &Grid,
+    origin: (f32, f32),
+    scale: f32,
+    looks: &[Look],
+    rect: Option<PhotoBox>,
+) -> Seeding {
+    let (seeds, prior) = (0..grid.w * grid.h)
+        .map(|p| {
+            let (x, y) = ((p % grid.w) as f32 + 0.5, (p / grid.w) as f32 + 0.5);
+            let (px, py) = (origin.0 + x / scale, origin.1 + y / scale);
+            let s = Look::mean(looks, px, py).clamp(NET_FLOOR, 1.0 - NET_FLOOR);
+            let outside = rect.is_some_and(|r| x < r.0 || y < r.1 || x > r.2 || y > r.3);
+            let seed = if outside {
+                Seed::Background
+            } else if s > 0.5 {
+                Seed::ProbablyForeground
+            } else {
+                Seed::ProbablyBackground
+            };
+            (seed, s)
+        })
+        .unzip();
+    Seeding {
+        seeds,
+        prior,
+        weight: NET_WEIGHT,
+        colour: COLOUR_WEIGHT,
+    }
+}
