@@ -42,30 +42,39 @@ fn label(on: &[bool], w: usize, h: usize, eight: bool) -> (Vec<u32>, Vec<usize>)
     (lab, sizes)
 }
 
-/// A foreground component: its pixel count and bounding box (x0, y0, x1, y1), inclusive.
+/// A box (x0, y0, x1, y1) of grid pixels, inclusive.
+type Bbox = (usize, usize, usize, usize);
+
+/// A foreground component: its pixel count and bounding box.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Blob {
     pub area: usize,
-    pub bbox: (usize, usize, usize, usize),
+    pub bbox: Bbox,
+}
+
+/// The bounding box (x0, y0, x1, y1, inclusive) of each of `count` labels of a `w`-wide
+/// labelling, and the sum of `weight` over its pixels.
+fn extents(lab: &[u32], count: usize, w: usize, weight: impl Fn(usize) -> f32) -> Vec<(Bbox, f32)> {
+    let mut out = vec![((usize::MAX, usize::MAX, 0, 0), 0.0); count];
+    for (p, &l) in lab.iter().enumerate() {
+        if l != u32::MAX {
+            let (b, mass) = &mut out[l as usize];
+            let (x, y) = (p % w, p / w);
+            *b = (b.0.min(x), b.1.min(y), b.2.max(x), b.3.max(y));
+            *mass += weight(p);
+        }
+    }
+    out
 }
 
 /// The foreground components, largest first.
 fn blobs(fg: &[bool], w: usize, h: usize) -> Vec<Blob> {
     let (lab, sizes) = label(fg, w, h, true);
-    let mut out: Vec<Blob> = sizes
-        .iter()
-        .map(|&area| Blob {
-            area,
-            bbox: (usize::MAX, usize::MAX, 0, 0),
-        })
+    let mut out: Vec<Blob> = extents(&lab, sizes.len(), w, |_| 0.0)
+        .into_iter()
+        .zip(&sizes)
+        .map(|((bbox, _), &area)| Blob { area, bbox })
         .collect();
-    for (p, &l) in lab.iter().enumerate() {
-        if l != u32::MAX {
-            let b = &mut out[l as usize].bbox;
-            let (x, y) = (p % w, p / w);
-            *b = (b.0.min(x), b.1.min(y), b.2.max(x), b.3.max(y));
-        }
-    }
     out.sort_by_key(|b| std::cmp::Reverse(b.area));
     out
 }
@@ -92,28 +101,6 @@ pub fn largest_filled(fg: &[bool], w: usize, h: usize) -> Vec<bool> {
         return vec![false; w * h];
     };
     filled(lab.iter().map(|&l| l == best as u32).collect(), w, h)
-}
-
-/// Keeps the foreground components that touch `anchor` (the largest when none does) and
-/// fills their holes: the same pieces as before a re-cut that may have grown islands.
-pub fn anchored_filled(fg: &[bool], anchor: &[bool], w: usize, h: usize) -> Vec<bool> {
-    let (lab, sizes) = label(fg, w, h, true);
-    let mut kept = vec![false; sizes.len()];
-    for (&l, &a) in lab.iter().zip(anchor) {
-        if a && l != u32::MAX {
-            kept[l as usize] = true;
-        }
-    }
-    if !kept.contains(&true) {
-        return largest_filled(fg, w, h);
-    }
-    filled(
-        lab.iter()
-            .map(|&l| l != u32::MAX && kept[l as usize])
-            .collect(),
-        w,
-        h,
-    )
 }
 
 /// `keep` with its holes (background regions that do not reach the border) filled.
@@ -150,16 +137,9 @@ pub enum Found {
 /// second animal.
 pub fn animal(fg: &[bool], weight: &[f32], w: usize, h: usize) -> Found {
     let (lab, sizes) = label(fg, w, h, true);
-    let mut mass = vec![0.0f32; sizes.len()];
-    let mut boxes = vec![(usize::MAX, usize::MAX, 0, 0); sizes.len()];
-    for (p, &l) in lab.iter().enumerate() {
-        if l != u32::MAX {
-            let (x, y) = (p % w, p / w);
-            mass[l as usize] += weight[p];
-            let b = &mut boxes[l as usize];
-            *b = (b.0.min(x), b.1.min(y), b.2.max(x), b.3.max(y));
-        }
-    }
+    let (boxes, mass): (Vec<Bbox>, Vec<f32>) = extents(&lab, sizes.len(), w, |p| weight[p])
+        .into_iter()
+        .unzip();
     let Some(best) = (0..sizes.len()).max_by(|&a, &b| mass[a].total_cmp(&mass[b])) else {
         return Found::Nothing;
     };
@@ -197,12 +177,12 @@ pub fn animal(fg: &[bool], weight: &[f32], w: usize, h: usize) -> Found {
 /// Whether box `b` (inclusive) lies within a fifth of its own extent of box `a` (of the
 /// larger of the two extents, with `either`): a piece of the same animal, not a thing
 /// beside it.
-fn near(a: (usize, usize, usize, usize), b: (usize, usize, usize, usize), either: bool) -> bool {
+fn near(a: Bbox, b: Bbox, either: bool) -> bool {
     let gap = |a0: usize, a1: usize, b0: usize, b1: usize| {
         (b0 as isize - a1 as isize).max(a0 as isize - b1 as isize) - 1
     };
     let gap = gap(a.0, a.2, b.0, b.2).max(gap(a.1, a.3, b.1, b.3));
-    let extent = |b: (usize, usize, usize, usize)| (b.2 - b.0).max(b.3 - b.1) as isize + 1;
+    let extent = |b: Bbox| (b.2 - b.0).max(b.3 - b.1) as isize + 1;
     let extent = if either {
         extent(a).max(extent(b))
     } else {
@@ -314,28 +294,5 @@ mod tests {
             .collect();
         assert_eq!(animal(&small, &weight, w, h), Found::One(want));
         assert_eq!(animal(&[false; 6], &[0.5; 6], 3, 2), Found::Nothing);
-    }
-
-    #[test]
-    fn a_re_cut_keeps_the_pieces_it_was_anchored_to() {
-        let (fg, w, h) = parse(&[
-            "##..##..#", //
-            "##..##...", //
-        ]);
-        let (anchor, _, _) = parse(&[
-            "#....#...", //
-            ".........", //
-        ]);
-        let (want, _, _) = parse(&[
-            "##..##...", //
-            "##..##...", //
-        ]);
-        assert_eq!(anchored_filled(&fg, &anchor, w, h), want);
-        let none = vec![false; w * h];
-        assert_eq!(
-            anchored_filled(&fg, &none, w, h),
-            largest_filled(&fg, w, h),
-            "no anchor: the largest"
-        );
     }
 }

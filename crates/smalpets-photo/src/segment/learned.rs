@@ -18,7 +18,7 @@ use smalpets_models::saliency::SaliencyMap;
 
 use super::components::Found;
 use super::grabcut::{Grid, Seed, Seeding, grabcut};
-use super::region::{PhotoBox, area, grid_of, grown, in_grid, in_photo};
+use super::region::{PhotoBox, area, grid_of, grown, in_grid, in_photo, whole_pixels};
 use super::{AUTO_BOX_MARGIN, ROUNDS, ZOOM_MARGIN, components, finish, frame};
 use crate::PhotoError;
 use crate::mask_box::bounding_box;
@@ -142,7 +142,7 @@ fn look(
     net: &SaliencyNet,
     source: &std::path::Path,
 ) -> Result<Look, PhotoError> {
-    let (_, region, _) = grid_of(photo, view);
+    let region = whole_pixels(photo, view);
     let (x0, y0, rw, rh) = region;
     let map = net
         .predict(photo, (x0, y0, x0 + rw, y0 + rh))

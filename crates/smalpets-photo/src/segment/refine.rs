@@ -8,7 +8,7 @@
 use image::{GrayImage, Luma};
 
 use super::color::{Lab, dist2};
-use super::components::anchored_filled;
+use super::components::largest_filled;
 use super::gmm::Gmm;
 use super::grabcut::{GAMMA, neighbours};
 use super::maxflow::Graph;
@@ -35,7 +35,7 @@ pub fn upsample(fg: &[bool], gw: usize, gh: usize, w: u32, h: u32) -> GrayImage 
 }
 
 /// Re-cuts `mask` (0/255, the photo's size) within `radius` px of its outline, keeping
-/// the pieces it had (those that reach outside the band), without holes.
+/// one component without holes.
 pub fn refine(mask: &mut GrayImage, lab: &[Lab], models: &(Gmm, Gmm), radius: usize) {
     let (w, h) = (mask.width() as usize, mask.height() as usize);
     let fg: Vec<bool> = mask.pixels().map(|p| p[0] >= 128).collect();
@@ -94,13 +94,12 @@ pub fn refine(mask: &mut GrayImage, lab: &[Lab], models: &(Gmm, Gmm), radius: us
         }
     }
     g.maxflow();
-    let anchor: Vec<bool> = fg.iter().zip(&band).map(|(&f, &b)| f && !b).collect();
     let mut fg = fg;
     for (i, &p) in nodes.iter().enumerate() {
         fg[p] = g.is_source(i);
     }
-    // The band may have grown islands or holes: the old pieces again.
-    for (m, f) in mask.pixels_mut().zip(anchored_filled(&fg, &anchor, w, h)) {
+    // The band may have grown islands or holes: one component again.
+    for (m, f) in mask.pixels_mut().zip(largest_filled(&fg, w, h)) {
         m[0] = if f { 255 } else { 0 };
     }
 }

@@ -22,17 +22,23 @@ pub fn grown(b: PhotoBox, share: f32, within: PhotoBox) -> PhotoBox {
     )
 }
 
-/// The photo's pixels in `region` (rounded out to whole pixels) as a Lab grid of at most
-/// [`WORK_SIDE`] on its long side, with the region's pixel origin and the grid's scale
-/// (grid pixels per photo pixel).
-pub fn grid_of(photo: &RgbaImage, region: PhotoBox) -> (Grid, (u32, u32, u32, u32), f32) {
+/// `region` rounded out to whole photo pixels, at least one, inside the photo:
+/// `(x0, y0, w, h)`.
+pub fn whole_pixels(photo: &RgbaImage, region: PhotoBox) -> (u32, u32, u32, u32) {
     let (x0, y0) = (
         region.0.floor().max(0.0) as u32,
         region.1.floor().max(0.0) as u32,
     );
     let x1 = (region.2.ceil() as u32).clamp(x0 + 1, photo.width());
     let y1 = (region.3.ceil() as u32).clamp(y0 + 1, photo.height());
-    let (rw, rh) = (x1 - x0, y1 - y0);
+    (x0, y0, x1 - x0, y1 - y0)
+}
+
+/// The photo's pixels in `region` (rounded out to whole pixels) as a Lab grid of at most
+/// [`WORK_SIDE`] on its long side, with the region's pixel origin and the grid's scale
+/// (grid pixels per photo pixel).
+pub fn grid_of(photo: &RgbaImage, region: PhotoBox) -> (Grid, (u32, u32, u32, u32), f32) {
+    let (x0, y0, rw, rh) = whole_pixels(photo, region);
     let scale = (WORK_SIDE as f32 / rw.max(rh) as f32).min(1.0);
     let (gw, gh) = (
         ((rw as f32 * scale).round() as u32).max(1),
