@@ -101,6 +101,17 @@ impl TrainData {
             .fold(0.0, f32::max)
     }
 
+    /// The training views' indices, each once (a view can be listed several times to
+    /// weigh it).
+    pub fn train_indices(&self) -> Vec<usize> {
+        let mut seen = vec![false; self.views.len()];
+        self.train
+            .iter()
+            .copied()
+            .filter(|&i| !std::mem::replace(&mut seen[i], true))
+            .collect()
+    }
+
     /// The held-out views (all views when none are held out).
     pub fn test_views(&self) -> Vec<&View> {
         let idx = if self.test.is_empty() {

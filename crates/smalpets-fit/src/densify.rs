@@ -26,6 +26,11 @@ pub struct DensifyOptions {
     pub max_scale: f32,
     /// Upper bound on the number of Gaussians.
     pub max_count: usize,
+    /// Prune Gaussians farther than this from the body's surface, in body lengths
+    /// (0 disables): skinning would carry them with faces they do not sit on, and
+    /// motion drags them off as loose splats. L_dist pulls the body towards the cloud,
+    /// not the cloud in, so nothing else removes them.
+    pub max_body_distance: f32,
 }
 
 impl Default for DensifyOptions {
@@ -36,6 +41,7 @@ impl Default for DensifyOptions {
             min_opacity: 0.005,
             max_scale: 0.1,
             max_count: 150_000,
+            max_body_distance: 0.08,
         }
     }
 }
@@ -83,6 +89,8 @@ pub struct DensifyReport {
     pub cloned: usize,
     pub split: usize,
     pub pruned: usize,
+    /// Of the pruned, those beyond `max_body_distance`.
+    pub pruned_far: usize,
 }
 
 fn max_scale(g: &Gaussians, i: usize) -> f32 {
@@ -110,11 +118,13 @@ pub struct DensifyOutcome {
 }
 
 /// One density-control step on `g` with the statistics gathered since the last one and
-/// the scene extent (radius of the cameras' look-at region).
+/// the scene extent (radius of the cameras' look-at region); `far` marks the Gaussians
+/// beyond `max_body_distance` (empty: none).
 pub fn densify_and_prune(
     g: &mut Gaussians,
     stats: &DensifyStats,
     extent: f32,
+    far: &[bool],
     opts: &DensifyOptions,
     rng: &mut SeededRng,
 ) -> DensifyOutcome {
@@ -128,8 +138,10 @@ pub fn densify_and_prune(
     for i in 0..n {
         let opacity = sigmoid(g.opacity_logits[i]);
         let scale = max_scale(g, i);
-        if opacity < opts.min_opacity || scale > opts.max_scale * extent {
+        let is_far = far.get(i).copied().unwrap_or(false);
+        if opacity < opts.min_opacity || scale > opts.max_scale * extent || is_far {
             report.pruned += 1;
+            report.pruned_far += is_far as usize;
             continue;
         }
         let hot = stats.mean(i) >= opts.grad_threshold && budget > 0;
@@ -218,6 +230,7 @@ mod tests {
             &mut g,
             &stats,
             1.0,
+            &[],
             &DensifyOptions {
                 grad_threshold: 1e-3,
                 ..Default::default()
@@ -229,7 +242,8 @@ mod tests {
             DensifyReport {
                 cloned: 1,
                 split: 1,
-                pruned: 2
+                pruned: 2,
+                pruned_far: 0,
             }
         );
         assert_eq!(out.keep, vec![true, false, true, false, false]);
@@ -239,6 +253,19 @@ mod tests {
         // 1.6× smaller than their parent.
         assert!((g.log_scales[6] - 0.001f32.ln()).abs() < 1e-6);
         assert!((g.log_scales[9] - (0.05f32 / 1.6).ln()).abs() < 1e-5);
+        // The same cloud with the cold one beyond the body: pruned, and counted.
+        let mut g = cloud();
+        let far = [false, false, true, false, false];
+        let out = densify_and_prune(
+            &mut g,
+            &stats,
+            1.0,
+            &far,
+            &Default::default(),
+            &mut seeded(1),
+        );
+        assert!(!out.keep[2]);
+        assert_eq!((out.report.pruned, out.report.pruned_far), (3, 1));
     }
 
     #[test]
@@ -250,7 +277,7 @@ mod tests {
             max_count: 5,
             ..Default::default()
         };
-        let out = densify_and_prune(&mut g, &stats, 1.0, &opts, &mut seeded(1));
+        let out = densify_and_prune(&mut g, &stats, 1.0, &[], &opts, &mut seeded(1));
         assert_eq!(out.added, 0, "the cloud is at its cap");
         reset_opacity(&mut g, 0.01);
         assert!(g.opacity_logits.iter().all(|&o| sigmoid(o) <= 0.01 + 1e-6));

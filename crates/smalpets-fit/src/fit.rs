@@ -3,6 +3,8 @@
 
 use std::time::Instant;
 
+use glam::Vec3;
+
 use std::path::PathBuf;
 
 use smalpets_core::rng::{Rng, SeededRng, seeded};
@@ -11,6 +13,7 @@ use smalpets_smal::{BodyModel, BodyParams};
 use smalpets_splat::Gaussians;
 
 use crate::body::Body;
+use crate::body_fit::OutlineTerm;
 use crate::data::TrainData;
 use crate::options::FitOptions;
 use crate::photo_step::{PhotoStep, Quality};
@@ -114,7 +117,7 @@ struct Checkpoint {
 /// A checkpoint file is one text line, `FORMAT stage=N`, that `head -1` reads, then the
 /// [`Checkpoint`] in postcard: the state is tens of millions of floats, which JSON
 /// wrote at 10x the time and 3x the size.
-const CHECKPOINT_FORMAT: &str = "smalpets-fit-checkpoint-2";
+const CHECKPOINT_FORMAT: &str = "smalpets-fit-checkpoint-3";
 
 impl StageState {
     fn number(&self) -> u8 {
@@ -188,7 +191,10 @@ pub fn fit(
     checkpoint: Option<&CheckpointSpec>,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<FitOutcome, crate::FitError> {
-    let start = BodyStart::Search(Vec::new());
+    let start = BodyStart::Search {
+        poses: Vec::new(),
+        up: None,
+    };
     fit_from(model, data, opts, family, &start, checkpoint, progress)
 }
 
@@ -196,8 +202,12 @@ pub fn fit(
 #[derive(Debug, Clone, PartialEq)]
 pub enum BodyStart {
     /// Nothing: registration searches orientations from each of these poses (none: the
-    /// rest pose alone).
-    Search(Vec<StartPose>),
+    /// rest pose alone), preferring bodies upright along `up` (the dataset's up, when
+    /// known) to bodies on their side.
+    Search {
+        poses: Vec<StartPose>,
+        up: Option<[f32; 3]>,
+    },
     /// Body parameters in the dataset's frame: the body the asset was made from, as a
     /// photo proxy is. The fit takes that body as registered and holds it fixed: the
     /// views show exactly that body, so there is nothing for it to learn, and the
@@ -226,13 +236,15 @@ pub fn fit_from(
     let registration = match (&resumed, start) {
         (Some(c), _) => c.registration.clone(),
         (None, BodyStart::Known(p)) => register_known(model, data, p.clone())?,
-        (None, BodyStart::Search(poses)) => {
-            let betas0 = family
-                .and_then(|f| model.family(f))
-                .map(|f| f.mean.clone())
-                .unwrap_or_default();
-            register(model, data, &betas0, poses, 150)?
-        }
+        (None, BodyStart::Search { poses, up }) => register(
+            model,
+            data,
+            family,
+            poses,
+            up.map(Vec3::from),
+            &opts.registration,
+            opts.seed,
+        )?,
     };
     progress(Progress {
         stage: "register",
@@ -303,6 +315,9 @@ pub fn fit_from(
     };
 
     // Stage I.
+    let learn_body = body.learn_shape && opts.weights.body_mask > 0.0;
+    let mut outline =
+        learn_body.then(|| OutlineTerm::new(data, opts.registration.body_fit.fine_size));
     if let StageState::One { cloud, adam } = &mut state {
         let t0 = Instant::now();
         for it in start..opts.stage1_iters {
@@ -317,7 +332,15 @@ pub fn fit_from(
             let view = data.train[rng.random_range(0..data.train.len())];
             let render = train_render_opts(it, opts, &mut rng);
             let log = stage1::step(
-                &mut body, cloud, adam, &mut photo, data, view, &render, opts,
+                &mut body,
+                cloud,
+                adam,
+                &mut photo,
+                data,
+                view,
+                &render,
+                opts,
+                outline.as_mut(),
             )?;
             record(
                 &mut curve,
@@ -382,7 +405,16 @@ pub fn fit_from(
         let view = data.train[rng.random_range(0..data.train.len())];
         let render = train_render_opts(opts.stage1_iters + it, opts, &mut rng);
         let log = stage2::step(
-            it, &mut body, &mut free, &mut photo, data, view, &render, opts, &mut rng,
+            it,
+            &mut body,
+            &mut free,
+            &mut photo,
+            data,
+            view,
+            &render,
+            opts,
+            &mut rng,
+            outline.as_mut(),
         )?;
         last_loss = log.loss;
         record(

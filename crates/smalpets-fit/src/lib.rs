@@ -6,6 +6,8 @@
 //! - [`data`]: training views at the training resolution, premultiplied.
 //! - [`hull`]: the visual hull of a view dataset, the 3D target of registration.
 //! - [`register`]: orientation search and coarse body fit to the hull.
+//! - [`body_fit`]: the body's silhouette pulled onto every view's mask before Stage I.
+//! - [`silhouette`]: the differentiable silhouette of a mesh and its soft-IoU loss.
 //! - [`body`]: the SMAL parameters being fitted, their optimiser and mesh terms.
 //! - [`bound`]: Stage I Gaussians bound to faces, with the face-frame covariance and its gradient.
 //! - [`stage1`], [`stage2`]: one training step of each stage.
@@ -18,6 +20,7 @@
 //! - [`options`]: every weight, learning rate and schedule, and the fast/default/paper presets.
 
 pub mod body;
+pub mod body_fit;
 pub mod bound;
 pub mod data;
 pub mod densify;
@@ -29,6 +32,7 @@ pub mod options;
 pub mod photo_step;
 pub mod register;
 pub mod sh_bands;
+pub mod silhouette;
 pub mod splat_reg;
 pub mod stage1;
 pub mod stage2;

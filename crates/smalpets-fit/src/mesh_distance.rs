@@ -163,6 +163,16 @@ pub fn vertex(verts: &[f32], k: u32) -> Vec3 {
     Vec3::from_slice(&verts[3 * k as usize..3 * k as usize + 3])
 }
 
+/// A mesh's largest bounding-box side (flat `V × 3`): the body length that distances
+/// from the body are measured in.
+pub fn body_length(verts: &[f32]) -> f32 {
+    let (lo, hi) = verts.chunks_exact(3).fold(
+        (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+        |(l, h), p| (l.min(Vec3::from_slice(p)), h.max(Vec3::from_slice(p))),
+    );
+    (hi - lo).max_element().max(1e-6)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

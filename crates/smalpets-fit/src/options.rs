@@ -8,6 +8,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::densify::DensifyOptions;
+use crate::register::RegistrationOptions;
 
 /// A named schedule.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -86,6 +87,10 @@ pub struct LossWeights {
     /// Weight of the silhouette term (alpha vs. the dataset's mask), which keeps the
     /// background clean; 0 disables it.
     pub mask: f32,
+    /// Weight of the body mesh's own silhouette term in Stage I and in Stage II's body
+    /// updates (1 − soft IoU against the view's mask, [`crate::body_fit::OutlineTerm`]),
+    /// which keeps the body on the outlines while the Gaussians pull on it; 0 disables it.
+    pub body_mask: f32,
 }
 
 impl Default for LossWeights {
@@ -100,6 +105,7 @@ impl Default for LossWeights {
             dist: 10.0,
             scale: 1.0,
             mask: 0.1,
+            body_mask: 1.0,
         }
     }
 }
@@ -108,6 +114,8 @@ impl Default for LossWeights {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FitOptions {
     pub preset: Preset,
+    /// The search for the body's pose and orientation, and its fit to the outlines.
+    pub registration: RegistrationOptions,
     /// Stage I iterations.
     pub stage1_iters: usize,
     /// Stage II iterations.
@@ -147,6 +155,7 @@ impl FitOptions {
         };
         Self {
             preset,
+            registration: RegistrationOptions::for_preset(preset),
             stage1_iters,
             stage2_iters,
             densify_until,

@@ -2,15 +2,21 @@
 //! head starts in the head, the legs in the legs and the tail in the tail.
 //!
 //! 1. The asset's shape is the visual hull of the training masks ([`crate::hull`]).
-//! 2. All 24 axis-aligned orientations of the body are tried; for each, scale and
+//! 2. All 24 axis-aligned orientations of the body are tried from each start pose the
+//!    caller gives (standing, mid-stride, sitting, lying); for each, scale and
 //!    translation match the second moments of the hull's surface, and the symmetric
-//!    chamfer distance between body vertices and hull surface scores it.
-//!    This is done for the rest pose and for each starting pose the caller gives
-//!    (sitting, lying: a standing body explains a sitting animal best upside down).
-//! 3. Each start's best orientation is refined together with scale, translation, β
-//!    (pulled to the family mean) and θ (pulled to the start pose) by gradient descent
-//!    on the chamfer distance, through LBS; the lowest refined chamfer wins.
-//! 4. Quality: the silhouette IoU of the fitted body against the masks of held-out views;
+//!    chamfer distance between body vertices and hull surface ranks it. The best few
+//!    orientations of every start pose are hypotheses.
+//! 3. Each hypothesis is refined together with scale, translation, β (pulled to the
+//!    family mean) and θ (pulled to its start pose) by gradient descent on the chamfer
+//!    distance through LBS, then screened by a short silhouette fit
+//!    ([`crate::body_fit`], start pose held) and scored by what it explains: its mean
+//!    silhouette IoU over the training views. Chamfer alone prefers a body that fills
+//!    the hull's volume in the wrong pose (a sitting body in a standing animal); the
+//!    outlines do not. The best-scoring hypothesis wins, and every score is reported.
+//! 4. The best two hypotheses of different start poses are fitted to all the training
+//!    outlines (limbs, shape, offsets); the better fit wins.
+//! 5. Quality: the silhouette IoU of the fitted body against the masks of held-out views;
 //!    a low IoU (a non-quadruped, a broken mask) is reported, not hidden.
 
 use glam::{Mat3, Quat, Vec3};
@@ -18,6 +24,7 @@ use kiddo::SquaredEuclidean;
 use smalpets_core::adam::{Adam, AdamConfig};
 use smalpets_smal::{BodyModel, BodyParams, Lbs, ParamGrads};
 
+use crate::body_fit::{BodyFitOptions, BodyFitter, outlines};
 use crate::data::TrainData;
 use crate::hull::{Silhouette, carve};
 
@@ -33,6 +40,11 @@ pub struct Registration {
     /// The start pose the registration came from (a name of `starts`, `stand` for the
     /// rest pose, `known` for a body given by the caller).
     pub start_pose: String,
+    /// The start pose nearest the fitted pose (the least RMS joint rotation between
+    /// them): what the body was found doing, which need not be where it started (a
+    /// body started lying can unfold its legs into a walking animal's outlines).
+    #[serde(default)]
+    pub pose: String,
     /// Chamfer distance (RMS, scene units) after the orientation search and after
     /// refinement.
     pub chamfer_search: f32,
@@ -40,6 +52,131 @@ pub struct Registration {
     /// Mean silhouette IoU of the fitted body over the held-out views.
     pub iou: f32,
     pub poor_fit: bool,
+    /// Every start hypothesis and its scores, the chosen one first.
+    #[serde(default)]
+    pub hypotheses: Vec<Hypothesis>,
+    /// Seconds spent searching (hull, orientations, refinement, screening) and fitting
+    /// the winner's body to the outlines.
+    #[serde(default)]
+    pub seconds_search: f32,
+    #[serde(default)]
+    pub seconds_body_fit: f32,
+}
+
+/// One start hypothesis of the search: a start pose at one axis-aligned orientation.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Hypothesis {
+    pub start_pose: String,
+    pub orientation: [[i8; 3]; 3],
+    /// RMS chamfer distance (scene units) at the orientation search and after refinement.
+    pub chamfer_search: f32,
+    pub chamfer_refined: f32,
+    /// Mean silhouette IoU over the screened training views after the screening fit.
+    pub iou: f32,
+    /// Whether the body's up is the scene's up (standing, sitting or lying on its belly,
+    /// not on its side or back).
+    pub upright: bool,
+    /// What ranks the hypotheses for the final fits: `iou`, plus [`UPRIGHT_BONUS`] when
+    /// upright.
+    pub score: f32,
+    /// For the finalists, the mean training-view IoU after the full body fit, which
+    /// (with the same bonus) chooses.
+    pub fitted_iou: Option<f32>,
+    /// For the finalists, how far the fit moved the joints from the start pose: the RMS
+    /// over joints of the rotation angle between fitted and start rotation, radians.
+    pub pose_change: Option<f32>,
+}
+
+/// How much silhouette IoU an upright body is given over one on its side or back when
+/// the scene's up is known: animals stand, sit and lie belly-down far more often than a
+/// sideways body explains their outlines better, yet a body on its side can fill a
+/// sitting animal's outlines nearly as well (a lying body on end, measured 0.70 against
+/// 0.70 on a sitting cat statue), and it animates as nonsense.
+pub const UPRIGHT_BONUS: f32 = 0.03;
+
+/// A rotation is upright when it keeps the body's up (+z) within this cosine of `up`.
+const UPRIGHT_COS: f32 = 0.9;
+
+/// How registration searches (in `FitOptions::registration`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RegistrationOptions {
+    /// Chamfer refinement iterations of each hypothesis.
+    pub refine_iters: usize,
+    /// Orientations kept per start pose after the chamfer search.
+    pub orientations_per_start: usize,
+    /// Voxels along the longest side of the visual hull's grid.
+    pub hull_grid: usize,
+    /// Best-screened hypotheses (of different start poses) that get the full body fit.
+    pub finalists: usize,
+    /// The silhouette fit that screens hypotheses and then fits the winner's body.
+    pub body_fit: BodyFitOptions,
+}
+
+impl Default for RegistrationOptions {
+    fn default() -> Self {
+        Self {
+            refine_iters: 100,
+            orientations_per_start: 2,
+            hull_grid: 40,
+            finalists: 3,
+            body_fit: BodyFitOptions::default(),
+        }
+    }
+}
+
+impl RegistrationOptions {
+    /// The search of a fit preset: `fast` shortens the body fit's phases (seconds
+    /// matter more than the last percent of IoU there), `paper` lengthens them.
+    pub fn for_preset(preset: crate::options::Preset) -> Self {
+        use crate::options::Preset;
+        let d = BodyFitOptions::default();
+        let body_fit = match preset {
+            Preset::Fast => BodyFitOptions {
+                screen_iters: 15,
+                pose_iters: 60,
+                shape_iters: 40,
+                offset_iters: 40,
+                ..d
+            },
+            Preset::Default => d,
+            Preset::Paper => BodyFitOptions {
+                pose_iters: 250,
+                shape_iters: 200,
+                offset_iters: 200,
+                ..d
+            },
+        };
+        Self {
+            body_fit,
+            ..Self::default()
+        }
+    }
+}
+
+/// RMS over joints of the angle between the rotations of two poses (axis-angle, flat).
+fn pose_change(a: &[f32], b: &[f32]) -> f32 {
+    let angle = |p: &[f32], q: &[f32]| {
+        let (qa, qb) = (
+            Quat::from_scaled_axis(Vec3::from_slice(p)),
+            Quat::from_scaled_axis(Vec3::from_slice(q)),
+        );
+        qa.angle_between(qb)
+    };
+    let n = a.len() / 3;
+    let sum: f32 = a
+        .chunks_exact(3)
+        .zip(b.chunks_exact(3))
+        .map(|(p, q)| angle(p, q).powi(2))
+        .sum();
+    (sum / n.max(1) as f32).sqrt()
+}
+
+fn is_upright(rot: Mat3, up: Vec3) -> bool {
+    (rot * Vec3::Z).dot(up.normalize_or_zero()) > UPRIGHT_COS
+}
+
+fn readable(rot: Mat3) -> [[i8; 3]; 3] {
+    std::array::from_fn(|i| std::array::from_fn(|j| rot.col(j)[i].round() as i8))
 }
 
 /// The 24 rotations that map coordinate axes to coordinate axes.
@@ -118,7 +255,10 @@ fn chamfer(
 }
 
 /// The visual hull's surface of the training masks, with its search tree.
-fn target_hull(data: &TrainData) -> Result<(Vec<Vec3>, kiddo::KdTree<f32, 3>), crate::FitError> {
+fn target_hull(
+    data: &TrainData,
+    grid: usize,
+) -> Result<(Vec<Vec3>, kiddo::KdTree<f32, 3>), crate::FitError> {
     let views: Vec<Silhouette<'_>> = data
         .train
         .iter()
@@ -127,7 +267,7 @@ fn target_hull(data: &TrainData) -> Result<(Vec<Vec3>, kiddo::KdTree<f32, 3>), c
             alpha: &data.views[i].alpha,
         })
         .collect();
-    let hull = carve(&views, 40, 1.1, 0.9);
+    let hull = carve(&views, grid, 1.1, 0.9);
     if hull.surface.len() < 20 {
         return Err(crate::FitError::NoForeground);
     }
@@ -144,7 +284,7 @@ pub fn register_known(
     data: &TrainData,
     params: BodyParams,
 ) -> Result<Registration, crate::FitError> {
-    let (hull, hull_tree) = target_hull(data)?;
+    let (hull, hull_tree) = target_hull(data, RegistrationOptions::default().hull_grid)?;
     let verts = Lbs::new().forward(model, &params)?.verts.clone();
     let c = chamfer(&to_points(&verts), &hull, &hull_tree, None);
     let rot = Mat3::from_quat(Quat::from_scaled_axis(Vec3::from(params.global_orient)));
@@ -170,14 +310,16 @@ impl Registration {
         let iou = silhouette_iou(model, verts, data);
         Self {
             params,
-            orientation: std::array::from_fn(|i| {
-                std::array::from_fn(|j| rot.col(j)[i].round() as i8)
-            }),
+            orientation: readable(rot),
             start_pose: start_pose.into(),
+            pose: start_pose.into(),
             chamfer_search: search.sqrt(),
             chamfer_refined: refined.sqrt(),
             iou,
             poor_fit: iou < POOR_IOU,
+            hypotheses: Vec::new(),
+            seconds_search: 0.0,
+            seconds_body_fit: 0.0,
         }
     }
 }
@@ -191,7 +333,7 @@ pub struct StartPose {
     pub pose: Vec<f32>,
 }
 
-/// One orientation-search result: a start pose at its best axis-aligned rotation.
+/// One orientation-search result: a start pose at one axis-aligned rotation.
 struct Candidate {
     chamfer: f32,
     rot: Mat3,
@@ -199,23 +341,29 @@ struct Candidate {
     start: usize,
 }
 
-/// Registers `model` to the dataset. `betas` is the starting shape (a family mean);
-/// `starts` are the poses tried (none, or none for this model: the rest pose alone). Each start is searched
-/// over the 24 orientations and refined at its best one; the lowest refined chamfer
-/// wins.
+/// Registers `model` to the dataset. `family` names the starting shape (its mean);
+/// `starts` are the poses tried (none, or none for this model: the rest pose alone);
+/// `up` is the scene's up when known. Each start's best orientations by chamfer (the
+/// best upright ones and the best other one) are refined and screened; the one whose
+/// silhouettes explain the training masks best wins, and its body is fitted to them.
 pub fn register(
     model: &BodyModel,
     data: &TrainData,
-    betas: &[f32],
+    family: Option<&str>,
     starts: &[StartPose],
-    refine_iters: usize,
+    up: Option<Vec3>,
+    opts: &RegistrationOptions,
+    seed: u64,
 ) -> Result<Registration, crate::FitError> {
-    let (hull, hull_tree) = target_hull(data)?;
+    let clock = std::time::Instant::now();
+    let (hull, hull_tree) = target_hull(data, opts.hull_grid)?;
     let (hc, hs) = centroid_and_spread(&hull);
 
     let mut base = BodyParams::zeros(model);
-    let nb = betas.len().min(model.num_betas());
-    base.betas[..nb].copy_from_slice(&betas[..nb]);
+    if let Some(f) = family.and_then(|f| model.family(f)) {
+        let nb = f.mean.len().min(model.num_betas());
+        base.betas[..nb].copy_from_slice(&f.mean[..nb]);
+    }
     let rest = [StartPose {
         name: "stand".into(),
         pose: base.pose.clone(),
@@ -237,29 +385,46 @@ pub fn register(
         let posed = to_points(&lbs.forward(model, &params)?.verts);
         let (bc, bs) = centroid_and_spread(&posed);
         let s = hs / bs;
-        let mut best = (f32::INFINITY, Mat3::IDENTITY);
-        for r in axis_rotations() {
-            let placed: Vec<Vec3> = posed.iter().map(|p| hc + s * (r * (*p - bc))).collect();
-            let c = chamfer(&placed, &hull, &hull_tree, None);
-            if c < best.0 {
-                best = (c, r);
+        let mut ranked: Vec<(f32, Mat3)> = axis_rotations()
+            .into_iter()
+            .map(|r| {
+                let placed: Vec<Vec3> = posed.iter().map(|p| hc + s * (r * (*p - bc))).collect();
+                (chamfer(&placed, &hull, &hull_tree, None), r)
+            })
+            .collect();
+        ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let keep = opts.orientations_per_start.max(1);
+        let chosen: Vec<&(f32, Mat3)> = match up {
+            Some(up) => {
+                let (upright, other): (Vec<_>, Vec<_>) =
+                    ranked.iter().partition(|(_, r)| is_upright(*r, up));
+                upright
+                    .into_iter()
+                    .take(keep)
+                    .chain(other.into_iter().take(1))
+                    .collect()
             }
+            None => ranked.iter().take(keep).collect(),
+        };
+        for &(chamfer, rot) in chosen {
+            let (axis, angle) = Quat::from_mat3(&rot).to_axis_angle();
+            let mut params = params.clone();
+            params.global_orient = (axis * angle).to_array();
+            params.scale = s;
+            params.transl = (hc - s * (rot * bc)).to_array();
+            candidates.push(Candidate {
+                chamfer,
+                rot,
+                params,
+                start: k,
+            });
         }
-        let (chamfer, rot) = best;
-        let (axis, angle) = Quat::from_mat3(&rot).to_axis_angle();
-        params.global_orient = (axis * angle).to_array();
-        params.scale = s;
-        params.transl = (hc - s * (rot * bc)).to_array();
-        candidates.push(Candidate {
-            chamfer,
-            rot,
-            params,
-            start: k,
-        });
     }
 
-    // 3. Refinement of each start through LBS; the best refined fit is kept.
-    let mut chosen: Option<(f32, Candidate)> = None;
+    // 3. Refinement and screening of each hypothesis; the best-explaining one is kept.
+    let masks = outlines(data, opts.body_fit.size);
+    let train = data.train_indices();
+    let mut scored: Vec<(Hypothesis, Candidate)> = Vec::new();
     for mut c in candidates {
         let refined = refine(
             model,
@@ -268,26 +433,80 @@ pub fn register(
             &starts[c.start].pose,
             (&hull, &hull_tree),
             hs,
-            refine_iters,
+            opts.refine_iters,
         )?
         .unwrap_or(c.chamfer);
-        if chosen.as_ref().is_none_or(|(best, _)| refined < *best) {
-            chosen = Some((refined, c));
+        let mut fitter = BodyFitter::new(model, c.params.clone(), family, hs, &opts.body_fit)?;
+        let iou = fitter.screen(&masks, &train)?;
+        c.params = fitter.params;
+        let upright = up.is_some_and(|up| is_upright(c.rot, up));
+        let h = Hypothesis {
+            start_pose: starts[c.start].name.clone(),
+            orientation: readable(c.rot),
+            chamfer_search: c.chamfer.sqrt(),
+            chamfer_refined: refined.sqrt(),
+            iou,
+            upright,
+            score: iou + if upright { UPRIGHT_BONUS } else { 0.0 },
+            fitted_iou: None,
+            pose_change: None,
+        };
+        scored.push((h, c));
+    }
+    scored.sort_by(|a, b| b.0.score.total_cmp(&a.0.score));
+
+    // 4. The best hypotheses of different start poses, each fitted to every training
+    // outline (screening holds the pose, so a sitting body can tilt into a standing
+    // animal's outlines nearly as well as a standing one); the best fit wins.
+    let seconds_search = clock.elapsed().as_secs_f32();
+    let fine = outlines(data, opts.body_fit.fine_size);
+    let mut finalists: Vec<usize> = Vec::new();
+    for (i, (h, _)) in scored.iter().enumerate() {
+        if finalists.len() < opts.finalists.max(1)
+            && finalists
+                .iter()
+                .all(|&j| scored[j].0.start_pose != h.start_pose)
+        {
+            finalists.push(i);
         }
     }
-    let (chamfer_refined, c) = chosen.expect("there is always a start pose");
-
-    // 4. Quality on held-out views.
-    let verts = lbs.forward(model, &c.params)?.verts.clone();
-    Ok(Registration::scored(
+    let mut best: Option<(usize, f32, BodyParams)> = None;
+    for &i in &finalists {
+        let (h, c) = &mut scored[i];
+        let mut fitter = BodyFitter::new(model, c.params.clone(), family, hs, &opts.body_fit)?;
+        fitter.fit(&masks, &fine, &train, seed)?;
+        let iou = fitter.iou(&fine, &train)?;
+        h.fitted_iou = Some(iou);
+        h.pose_change = Some(pose_change(&fitter.params.pose, &starts[c.start].pose));
+        let score = iou + if h.upright { UPRIGHT_BONUS } else { 0.0 };
+        if best.as_ref().is_none_or(|b| score > b.1) {
+            best = Some((i, score, fitter.params));
+        }
+    }
+    let (winner, _, params) = best.expect("there is always a hypothesis");
+    scored.swap(0, winner);
+    let hypotheses: Vec<Hypothesis> = scored.iter().map(|(h, _)| h.clone()).collect();
+    let (h, c) = &scored[0];
+    let verts = Lbs::new().forward(model, &params)?.verts.clone();
+    let mut reg = Registration::scored(
         model,
         data,
         &verts,
-        c.params,
+        params,
         c.rot,
-        &starts[c.start].name,
-        (c.chamfer, chamfer_refined),
-    ))
+        &h.start_pose,
+        (h.chamfer_search.powi(2), h.chamfer_refined.powi(2)),
+    );
+    reg.pose = starts
+        .iter()
+        .map(|s| (pose_change(&reg.params.pose, &s.pose), &s.name))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, n)| n.clone())
+        .unwrap_or_default();
+    reg.hypotheses = hypotheses;
+    reg.seconds_search = seconds_search;
+    reg.seconds_body_fit = clock.elapsed().as_secs_f32() - seconds_search;
+    Ok(reg)
 }
 
 /// Gradient descent of scale, translation, orientation, β (pulled to its start) and θ

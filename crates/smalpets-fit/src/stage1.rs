@@ -15,6 +15,7 @@ use smalpets_splat::Gaussians;
 use smalpets_splat::gaussians::{logit, rgb_to_sh_dc, sh_coeffs};
 
 use crate::body::Body;
+use crate::body_fit::OutlineTerm;
 use crate::bound::{BoundGaussian, bound_backward, bound_forward};
 use crate::data::TrainData;
 use crate::mesh_distance::vertex;
@@ -184,7 +185,9 @@ pub struct StepLog {
     pub rgb: f32,
 }
 
-/// One Stage I step on training view `view_index` with background `bg`.
+/// One Stage I step on training view `view_index` with background `bg`; `outline`
+/// adds the body's own silhouette term (`weights.body_mask`).
+#[allow(clippy::too_many_arguments)]
 pub fn step(
     body: &mut Body<'_>,
     cloud: &mut BoundCloud,
@@ -194,6 +197,7 @@ pub fn step(
     view_index: usize,
     render: &RenderOptions,
     opts: &FitOptions,
+    outline: Option<&mut OutlineTerm>,
 ) -> Result<StepLog, crate::FitError> {
     let model = body.model;
     let verts = body.forward()?.to_vec();
@@ -241,8 +245,19 @@ pub fn step(
             grads.v_sh_rest,
         ],
     );
+    let silhouette = match outline {
+        Some(o) => o.add(
+            &model.faces,
+            &verts,
+            view_index,
+            w.body_mask,
+            &mut body.v_verts,
+        )?,
+        None => 0.0,
+    };
     let terms = body.step(w);
-    let mesh = w.edge * terms.edge as f32
+    let mesh = w.body_mask * silhouette
+        + w.edge * terms.edge as f32
         + w.laplacian * terms.laplacian as f32
         + w.offsets * terms.offsets as f32
         + w.pose_subset * terms.pose_subset as f32;

@@ -4,20 +4,25 @@
 //! + λ_opac·mean(−o log o).
 //!
 //! The photometric gradient reaches only the Gaussians; L_dist reaches only the body.
-//! The body therefore changes only through L_dist and its own terms, so it is updated on
+//! The body therefore changes only through L_dist, its own terms and its silhouette
+//! term (which keeps it on the outlines while free Gaussians and floaters pull on it
+//! through L_dist), so it is updated on
 //! every `BODY_EVERY`-th step, which is also when the closest-point index is rebuilt on
 //! the current posed mesh (a k-d tree over 8k faces and a query per Gaussian are the
 //! expensive part of the term).
 
+use glam::Vec3;
+use rayon::prelude::*;
 use smalpets_core::adam::{Adam, AdamConfig};
 use smalpets_core::rng::SeededRng;
 use smalpets_raster::RenderOptions;
 use smalpets_splat::Gaussians;
 
 use crate::body::Body;
+use crate::body_fit::OutlineTerm;
 use crate::data::TrainData;
 use crate::densify::{DensifyReport, DensifyStats, densify_and_prune, reset_opacity};
-use crate::mesh_distance::MeshDistance;
+use crate::mesh_distance::{MeshDistance, body_length};
 use crate::options::FitOptions;
 use crate::photo_step::PhotoStep;
 use crate::sh_bands;
@@ -78,9 +83,18 @@ impl FreeCloud {
     }
 
     /// One density-control step; keeps the optimiser's moments of the survivors.
-    fn densify(&mut self, extent: f32, opts: &FitOptions, rng: &mut SeededRng) -> DensifyReport {
+    /// `body` is the current body mesh (flat vertices, faces), which the far-pruning
+    /// rule measures against.
+    fn densify(
+        &mut self,
+        extent: f32,
+        body: (&[f32], &[[u32; 3]]),
+        opts: &FitOptions,
+        rng: &mut SeededRng,
+    ) -> DensifyReport {
         sh_bands::merge(&self.sh_dc, &self.sh_rest, self.g.sh_degree, &mut self.g.sh);
-        let out = densify_and_prune(&mut self.g, &self.stats, extent, &opts.densify, rng);
+        let far = far_from_body(&self.g, body, opts.densify.max_body_distance);
+        let out = densify_and_prune(&mut self.g, &self.stats, extent, &far, &opts.densify, rng);
         for (k, stride) in self.strides().into_iter().enumerate() {
             self.adam.retain_rows(k, stride, &out.keep);
             self.adam.push_rows(k, stride, out.added);
@@ -96,6 +110,20 @@ impl FreeCloud {
     }
 }
 
+/// Which Gaussians are farther than `limit` body lengths (the mesh's largest
+/// bounding-box side) from the mesh; empty when `limit` is 0.
+fn far_from_body(g: &Gaussians, (verts, faces): (&[f32], &[[u32; 3]]), limit: f32) -> Vec<bool> {
+    if limit <= 0.0 {
+        return Vec::new();
+    }
+    let reach = limit * body_length(verts);
+    let mesh = MeshDistance::new(verts, faces);
+    g.means
+        .par_chunks_exact(3)
+        .map(|p| mesh.closest(Vec3::from_slice(p)).distance > reach)
+        .collect()
+}
+
 /// Values logged for one Stage II step.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct StepLog {
@@ -105,7 +133,9 @@ pub struct StepLog {
     pub densified: Option<DensifyReport>,
 }
 
-/// One Stage II step at iteration `it` (0-based within the stage).
+/// One Stage II step at iteration `it` (0-based within the stage); `outline` adds the
+/// body's own silhouette term to its updates, as in Stage I.
+#[allow(clippy::too_many_arguments)]
 pub fn step(
     it: usize,
     body: &mut Body<'_>,
@@ -116,6 +146,7 @@ pub fn step(
     render: &RenderOptions,
     opts: &FitOptions,
     rng: &mut SeededRng,
+    outline: Option<&mut OutlineTerm>,
 ) -> Result<StepLog, crate::FitError> {
     let w = &opts.weights;
     let total = opts.stage2_iters.max(1) as f32;
@@ -171,13 +202,20 @@ pub fn step(
         let verts = body.forward()?.to_vec();
         let md = MeshDistance::new(&verts, &body.model.faces);
         let dist = md.loss_and_grad(&cloud.g.means, w.dist, &mut body.v_verts);
+        if let Some(o) = outline {
+            let faces = &body.model.faces;
+            log.loss +=
+                w.body_mask * o.add(faces, &verts, view_index, w.body_mask, &mut body.v_verts)?;
+        }
         body.step(w);
         log.dist = Some(dist);
         log.loss += w.dist * dist;
     }
     let every = opts.densify_every.max(1);
     if it < opts.densify_until && it > 0 && it.is_multiple_of(every) {
-        log.densified = Some(cloud.densify(data.extent(), opts, rng));
+        let verts = body.forward()?.to_vec();
+        let mesh = (verts.as_slice(), body.model.faces.as_slice());
+        log.densified = Some(cloud.densify(data.extent(), mesh, opts, rng));
     }
     if it < opts.densify_until && it > 0 && it.is_multiple_of(opts.opacity_reset_every.max(1)) {
         reset_opacity(&mut cloud.g, 0.01);

@@ -3,9 +3,11 @@
 //! preset keep it to seconds; the assertions are what such a short fit must reach.
 
 use glam::Vec3;
+use smalpets_fit::body_fit::{BodyFitter, outlines};
 use smalpets_fit::data::TrainData;
 use smalpets_fit::fit::{CheckpointSpec, fit};
 use smalpets_fit::options::{FitOptions, Preset};
+use smalpets_fit::register::RegistrationOptions;
 use smalpets_smal::{BodyParams, Lbs, quadruped};
 use smalpets_views::cameras::{ViewSphere, holdout_indices};
 use smalpets_views::{Lighting, Mesh, MeshRenderOptions, render_mesh};
@@ -180,4 +182,34 @@ fn resuming_from_a_checkpoint_gives_the_uninterrupted_result() {
         e.to_string().contains("stage1.ckpt") && e.to_string().contains("other fit options"),
         "{e}"
     );
+}
+
+#[test]
+fn the_body_fit_pulls_a_misplaced_straight_legged_body_onto_the_outlines() {
+    // The truth has its left front leg bent; the start has it straight, 15 % too big
+    // and shifted by a tenth of the body's size. The fit must land on the outlines and
+    // bend the leg towards the truth.
+    let model = quadruped::builtin();
+    let (data, truth_verts) = synthetic_dataset(48);
+    let mut start = BodyParams::zeros(model);
+    if let Some(f) = model.family("dog") {
+        start.betas[..f.mean.len()].copy_from_slice(&f.mean);
+    }
+    let size = smalpets_fit::mesh_distance::body_length(&truth_verts);
+    start.scale = 1.15;
+    start.transl = [0.1 * size, -0.05 * size, 0.0];
+    let opts = RegistrationOptions::for_preset(Preset::Default).body_fit;
+    let masks = outlines(&data, opts.size);
+    let train = data.train_indices();
+    let mut fitter = BodyFitter::new(model, start, Some("dog"), size, &opts).unwrap();
+    let before = fitter.iou(&masks, &train).unwrap();
+
+    fitter.fit(&masks, &masks, &train, 0).unwrap();
+    let after = fitter.iou(&masks, &train).unwrap();
+    let lleg = model.joint_index("LLeg1").unwrap();
+    let bend = fitter.params.pose[3 * lleg + 1];
+    eprintln!("IoU {before:.3} -> {after:.3}; left leg {bend:.3} (truth -0.5)");
+    assert!(after > 0.9, "IoU after the fit {after}");
+    assert!(after > before + 0.15, "IoU {before} -> {after}");
+    assert!(bend < -0.2, "the left leg bends towards the truth: {bend}");
 }

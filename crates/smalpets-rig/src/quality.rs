@@ -11,12 +11,15 @@
 //! frame, [`MAX_STRETCH_P99`] the 99th percentile: a few Gaussians on the most stretched
 //! faces (between a raised leg and the chest) may grow, the coat as a whole may not.
 
-use smalpets_fit::mesh_distance::MeshDistance;
+use smalpets_fit::mesh_distance::{MeshDistance, body_length};
 
 use crate::drive::Driver;
 use crate::error::RigError;
 use crate::motion::Motion;
+use crate::skinning::FaceSkinning;
 use glam::Vec3;
+use smalpets_smal::BodyModel;
+use smalpets_splat::Gaussians;
 
 /// Largest allowed change of a Gaussian's distance to the body surface, in body
 /// lengths. 2% of the body length is about a fifth of a leg's thickness on the built-in
@@ -35,7 +38,7 @@ pub const MAX_STRETCH: f32 = 3.5;
 pub const MAX_STRETCH_P99: f32 = 1.5;
 
 /// The worst cases of one motion.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct MotionQuality {
     pub motion: String,
     pub frames: usize,
@@ -61,6 +64,82 @@ impl MotionQuality {
     }
 }
 
+/// A Gaussian farther than this from the rest body's surface, in body lengths, is
+/// counted as beyond the body: skinning carries it with faces it does not sit on.
+pub const FAR_FROM_BODY: f32 = 0.05;
+
+/// How the baked skinning binds the avatar's Gaussians to the body's parts.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct BindingReport {
+    pub gaussians: usize,
+    /// Gaussians with a face among their K whose part (the model's per-face label, a
+    /// joint) is not on the skeleton chain through the part of the face they sit on,
+    /// within two joints up or down: bound to another limb (a sibling), or to the torso
+    /// across a gap. None when the model has no part labels.
+    pub across_parts: Option<usize>,
+    /// Gaussians farther than [`FAR_FROM_BODY`] body lengths from the surface.
+    pub far_from_body: usize,
+    /// The farthest Gaussian's distance, body lengths.
+    pub max_distance: f32,
+}
+
+/// The binding of `skin` (baked on `rest_verts` of `model`) for the rest cloud `g`.
+pub fn binding_report(
+    skin: &FaceSkinning,
+    model: &BodyModel,
+    rest_verts: &[f32],
+    g: &Gaussians,
+) -> BindingReport {
+    let mesh = MeshDistance::new(rest_verts, &model.faces);
+    let body = body_length(rest_verts);
+    let parts = model.face_parts.as_deref();
+    let parent = |j: i32| {
+        usize::try_from(j)
+            .ok()
+            .and_then(|j| model.parents.get(j).copied())
+            .unwrap_or(-1)
+    };
+    let up_to_two = |a: u32, b: u32| {
+        let p = parent(a as i32);
+        p == b as i32 || (p >= 0 && parent(p) == b as i32)
+    };
+    let adjacent = |a: u32, b: u32| a == b || up_to_two(a, b) || up_to_two(b, a);
+    let k = skin.k;
+    let (mut across, mut far, mut max_distance) = (0, 0, 0.0f32);
+    for i in 0..g.len() {
+        let on = mesh.closest(Vec3::from_slice(&g.means[3 * i..3 * i + 3]));
+        let d = on.distance / body;
+        max_distance = max_distance.max(d);
+        far += (d > FAR_FROM_BODY) as usize;
+        if let Some(parts) = parts {
+            let home = parts[on.face as usize];
+            let bound = &skin.faces[i * k..(i + 1) * k];
+            across += bound.iter().any(|&f| !adjacent(home, parts[f as usize])) as usize;
+        }
+    }
+    BindingReport {
+        gaussians: g.len(),
+        across_parts: parts.map(|_| across),
+        far_from_body: far,
+        max_distance,
+    }
+}
+
+/// Frame rate, frames and Gaussians of the library check (`motions --check` and every
+/// fit's `animation_check`): 24 fps, at most 48 frames per motion, 4000 Gaussians for
+/// the surface distance (every Gaussian for the stretch).
+pub const CHECK_FPS: f32 = 24.0;
+const CHECK_FRAMES: usize = 48;
+const CHECK_GAUSSIANS: usize = 4000;
+
+/// Every motion of the library, measured on the driver's avatar.
+pub fn check_library(driver: &mut Driver<'_>) -> Result<Vec<MotionQuality>, RigError> {
+    crate::motion::library()
+        .iter()
+        .map(|m| measure(driver, m, CHECK_FPS, CHECK_FRAMES, CHECK_GAUSSIANS))
+        .collect()
+}
+
 /// Measures `motion` played at `fps` on the driver's avatar, over at most `max_frames`
 /// frames (evenly spread over one play) and at most `max_gaussians` Gaussians (evenly
 /// strided) for the surface distance; the stretch is measured on every Gaussian.
@@ -81,11 +160,7 @@ pub fn measure(
     let sample: Vec<usize> = (0..rest.len()).step_by(stride).collect();
     let point =
         |g: &smalpets_splat::Gaussians, i: usize| Vec3::from_slice(&g.means[3 * i..3 * i + 3]);
-    let (lo, hi) = avatar.rest_verts.chunks_exact(3).fold(
-        (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
-        |(l, h), p| (l.min(Vec3::from_slice(p)), h.max(Vec3::from_slice(p))),
-    );
-    let body = (hi - lo).max_element().max(1e-6);
+    let body = body_length(&avatar.rest_verts);
     let rest_mesh = MeshDistance::new(&avatar.rest_verts, &faces);
     let d0: Vec<f32> = sample
         .iter()

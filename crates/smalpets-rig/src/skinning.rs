@@ -1,25 +1,94 @@
 //! Face-based skinning of Gaussians (paper §3, "Face-Based Skinning for Animation").
 //!
-//! Bake: every Gaussian is bound to its K = 10 nearest faces of the rest mesh by
-//! centroid distance, with inverse-distance weights, and expressed in each face's local
-//! frame (x = (v1−v0)/‖·‖, z = normalised (v1−v0)×(v2−v0), y = z × x); each face also
+//! Bake: every Gaussian is bound to K = 10 faces of the rest mesh, with inverse
+//! centroid-distance weights, and expressed in each face's local frame (x = (v1−v0)/‖·‖, z = normalised (v1−v0)×(v2−v0), y = z × x); each face also
 //! keeps its edge-length sum. Deform: the posed mesh gives new face centroids, frames and
 //! edge sums; a Gaussian's new position is the weighted sum of its local positions
 //! carried through the new frames, its rotation the normalised weighted sum of the
 //! carried quaternions (aligned to one hemisphere first, since q and −q are the same
 //! rotation), and its scales grow by the weighted mean of sqrt(L_new / L_ref).
 //!
+//! Which K faces: the nearest by centroid among the faces *around the surface point the
+//! Gaussian sits on* — its closest face and the rings of faces sharing vertices with it,
+//! grown until there are [`CANDIDATES_PER_K`]·K of them — not the K nearest in space.
+//! Nearest in space binds a Gaussian on an inner thigh to the other leg or the belly
+//! across the gap, and the first step of a walk tears it away from both; faces reached
+//! along the surface are the body part it is on and its neighbours across the joint.
+//!
 //! Deformation runs once per animation frame for every Gaussian: per-face quantities
 //! (frames as matrices and quaternions) are computed once per frame in parallel, then
 //! Gaussians are processed in parallel chunks with no allocation.
 
 use glam::{Mat3, Quat, Vec3};
-use kiddo::SquaredEuclidean;
 use rayon::prelude::*;
+use smalpets_fit::mesh_distance::MeshDistance;
 use smalpets_splat::Gaussians;
 
 /// Number of faces each Gaussian follows in the paper.
 pub const DEFAULT_K: usize = 10;
+
+/// The surface neighbourhood a Gaussian's K faces are chosen from, in multiples of K.
+pub const CANDIDATES_PER_K: usize = 4;
+
+/// The faces sharing a vertex with each face (compressed rows).
+struct FaceRings {
+    start: Vec<usize>,
+    list: Vec<u32>,
+}
+
+impl FaceRings {
+    fn new(faces: &[[u32; 3]]) -> Self {
+        let nv = faces
+            .iter()
+            .flatten()
+            .map(|&v| v as usize + 1)
+            .max()
+            .unwrap_or(0);
+        let mut by_vertex = vec![Vec::new(); nv];
+        for (fi, f) in faces.iter().enumerate() {
+            for &v in f {
+                by_vertex[v as usize].push(fi as u32);
+            }
+        }
+        let mut start = Vec::with_capacity(faces.len() + 1);
+        let mut list = Vec::new();
+        start.push(0);
+        for (fi, f) in faces.iter().enumerate() {
+            let row = list.len();
+            for &v in f {
+                for &g in &by_vertex[v as usize] {
+                    if g as usize != fi && !list[row..].contains(&g) {
+                        list.push(g);
+                    }
+                }
+            }
+            start.push(list.len());
+        }
+        Self { start, list }
+    }
+
+    fn of(&self, f: u32) -> &[u32] {
+        &self.list[self.start[f as usize]..self.start[f as usize + 1]]
+    }
+
+    /// `seed` and whole rings around it until at least `want` faces (or all it reaches).
+    fn around(&self, seed: u32, want: usize, out: &mut Vec<u32>) {
+        out.clear();
+        out.push(seed);
+        let mut ring = 0..1;
+        while out.len() < want && !ring.is_empty() {
+            let end = out.len();
+            for i in ring.clone() {
+                for &g in self.of(out[i]) {
+                    if !out.contains(&g) {
+                        out.push(g);
+                    }
+                }
+            }
+            ring = end..out.len();
+        }
+    }
+}
 
 /// Centroid, frame (columns x, y, z) and edge-length sum of every face of a mesh.
 #[derive(Debug, Clone, Default)]
@@ -96,14 +165,13 @@ fn quat_wxyz(q: &[f32]) -> Quat {
 }
 
 impl FaceSkinning {
-    /// Binds `gaussians` to the `k` nearest faces (by centroid) of the rest mesh.
+    /// Binds `gaussians` to `k` faces each of the rest mesh: the nearest by centroid
+    /// among the faces around its closest surface point (see the module docs).
     pub fn bake(verts: &[f32], faces: &[[u32; 3]], gaussians: &Gaussians, k: usize) -> Self {
         let frames = FaceFrames::compute(verts, faces);
         let k = k.min(faces.len()).max(1);
-        let mut tree: kiddo::KdTree<f32, 3> = kiddo::KdTree::with_capacity(faces.len());
-        for (i, c) in frames.centroids.iter().enumerate() {
-            tree.add(&c.to_array(), i as u64);
-        }
+        let surface = MeshDistance::new(verts, faces);
+        let rings = FaceRings::new(faces);
         let n = gaussians.len();
         let mut out = Self {
             k,
@@ -119,28 +187,42 @@ impl FaceSkinning {
             .zip(out.local_positions.par_chunks_mut(3 * k))
             .zip(out.local_rotations.par_chunks_mut(4 * k))
             .enumerate()
-            .for_each(|(g, (((fi, w), lp), lr))| {
-                let p = Vec3::from_slice(&gaussians.means[3 * g..3 * g + 3]);
-                let q = quat_wxyz(&gaussians.quats[4 * g..4 * g + 4]);
-                let nearest = tree.nearest_n::<SquaredEuclidean>(&p.to_array(), k);
-                // Inverse distances; a Gaussian sitting exactly on a centroid is capped
-                // so the weight stays finite (it then dominates, as it should).
-                let inv: Vec<f32> = nearest
-                    .iter()
-                    .map(|nb| 1.0 / nb.distance.sqrt().max(1e-6))
-                    .collect();
-                let total: f32 = inv.iter().sum();
-                for (j, nb) in nearest.iter().enumerate() {
-                    let f = nb.item as usize;
-                    fi[j] = f as u32;
-                    w[j] = inv[j] / total;
-                    let rt = frames.matrices[f].transpose();
-                    let pl = rt * (p - frames.centroids[f]);
-                    lp[3 * j..3 * j + 3].copy_from_slice(&pl.to_array());
-                    let ql = (frames.rotations[f].conjugate() * q).normalize();
-                    lr[4 * j..4 * j + 4].copy_from_slice(&[ql.w, ql.x, ql.y, ql.z]);
-                }
-            });
+            .for_each_init(
+                || (Vec::new(), Vec::new()),
+                |(around, nearest), (g, (((fi, w), lp), lr))| {
+                    let p = Vec3::from_slice(&gaussians.means[3 * g..3 * g + 3]);
+                    let q = quat_wxyz(&gaussians.quats[4 * g..4 * g + 4]);
+                    let on = surface.closest(p).face;
+                    rings.around(on, CANDIDATES_PER_K * k, around);
+                    nearest.clear();
+                    nearest.extend(
+                        around
+                            .iter()
+                            .map(|&f| ((frames.centroids[f as usize] - p).length(), f)),
+                    );
+                    nearest.sort_by(|a: &(f32, u32), b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                    nearest.truncate(k);
+                    // A Gaussian reaching fewer than k faces (a tiny mesh) repeats the
+                    // nearest, which leaves the weighted sums unchanged.
+                    while nearest.len() < k {
+                        nearest.push(nearest[0]);
+                    }
+                    // Inverse distances; a Gaussian sitting exactly on a centroid is
+                    // capped so the weight stays finite (it then dominates, as it should).
+                    let inv = |d: f32| 1.0 / d.max(1e-6);
+                    let total: f32 = nearest.iter().map(|nb| inv(nb.0)).sum();
+                    for (j, &(d, f)) in nearest.iter().enumerate() {
+                        let f = f as usize;
+                        fi[j] = f as u32;
+                        w[j] = inv(d) / total;
+                        let rt = frames.matrices[f].transpose();
+                        let pl = rt * (p - frames.centroids[f]);
+                        lp[3 * j..3 * j + 3].copy_from_slice(&pl.to_array());
+                        let ql = (frames.rotations[f].conjugate() * q).normalize();
+                        lr[4 * j..4 * j + 4].copy_from_slice(&[ql.w, ql.x, ql.y, ql.z]);
+                    }
+                },
+            );
         out
     }
 
@@ -339,5 +421,33 @@ mod tests {
                 a - b
             );
         }
+    }
+
+    #[test]
+    fn a_gaussian_binds_to_the_surface_it_sits_on_not_the_one_across_a_gap() {
+        // Two octahedra (two legs) 0.1 apart; a Gaussian on the first one's inner tip is
+        // nearer in space to the second one's faces than to most of its own.
+        let (one, faces, _) = scene();
+        let xs = || one.chunks(3).map(|p| p[0]);
+        let gap = xs().fold(f32::MIN, f32::max) - xs().fold(f32::MAX, f32::min) + 0.1;
+        let mut verts = one.clone();
+        verts.extend(one.chunks(3).flat_map(|p| [p[0] + gap, p[1], p[2]]));
+        let mut both = faces.clone();
+        both.extend(faces.iter().map(|f| f.map(|v| v + 6)));
+        let tip = Vec3::from_slice(&one[0..3]);
+        let mut g = Gaussians::new(0);
+        g.push(
+            (tip - Vec3::new(0.02, 0.0, 0.0)).to_array(),
+            [-3.0; 3],
+            [1.0, 0.0, 0.0, 0.0],
+            0.0,
+            &[0.5; 3],
+        );
+        let skin = FaceSkinning::bake(&verts, &both, &g, 6);
+        let faces_bound = &skin.faces[..6];
+        assert!(
+            faces_bound.iter().all(|&f| f < 8),
+            "bound to {faces_bound:?}; faces 8.. are the other octahedron"
+        );
     }
 }

@@ -363,7 +363,7 @@ fn datasets_that_are_broken() {
         Some(&out),
     );
     tiny_views(&c, "views");
-    c.write("out.checkpoint", b"smalpets-fit-checkpoint-2 stage=1\n\x07");
+    c.write("out.checkpoint", b"smalpets-fit-checkpoint-3 stage=1\n\x07");
     c.fails(
         &[
             "fit", "--views", "views", "--preset", "fast", "--resume", "-o", "out",

@@ -31,14 +31,27 @@ pub const CAMERA_PITCH_DEG: f32 = 10.0;
 /// Starting poses: the rest pose and the held end poses of these library motions.
 pub const START_POSES: [&str; 3] = ["stand", "sit", "lie_down"];
 
-/// θ of a starting pose of [`START_POSES`] for `model` (None for an unknown name).
+/// Starting poses of an asset's registration: the photo's, and a walk in mid-stride
+/// (image-to-3D models are fed walking animals as often as standing ones, and a
+/// mid-stride body explains spread legs that the rest pose's straight ones do not).
+pub const ASSET_START_POSES: [&str; 4] = ["stand", "walk", "sit", "lie_down"];
+
+/// θ of a starting pose for `model` (None for an unknown name): `stand` is the rest
+/// pose, a looping motion gives its pose a quarter into the cycle (a gait's mid-stride),
+/// a one-shot motion its held end.
 pub fn start_pose(model: &BodyModel, name: &str) -> Option<Vec<f32>> {
     let rest = BodyParams::zeros(model);
     if name == "stand" {
         return Some(rest.pose);
     }
     let motion = smalpets_rig::motion::named(name)?;
-    motion.frames(model, &rest, 10.0).pop().map(|p| p.pose)
+    let mut frames = motion.frames(model, &rest, 12.0);
+    let pick = if motion.looping() {
+        frames.len() / 4
+    } else {
+        frames.len().saturating_sub(1)
+    };
+    (pick < frames.len()).then(|| frames.swap_remove(pick).pose)
 }
 
 /// Camera-from-SMAL rotation of a heading: SMAL's up (+z) to the image's up (−y),

@@ -3,8 +3,9 @@
 //! through the guessed photo camera ([`crate::camera`]), matches the foreground mask.
 //!
 //! - [`hypotheses`]: the starting headings and the placement of each;
-//! - [`render`]: the differentiable silhouette (face-bound splats through the rasterizer);
-//! - [`loss`]: blurred soft IoU and its gradient.
+//! - [`loss`]: the lean and ground terms;
+//! - the differentiable silhouette and its blurred soft-IoU loss are
+//!   [`smalpets_fit::silhouette`]'s, which the multi-view body fit of an asset shares.
 //!
 //! Schedule: a short coarse fit (64 px across the animal's box, global orientation,
 //! position and β) from every heading in every starting pose; the best by IoU is refined
@@ -22,7 +23,6 @@
 
 pub mod hypotheses;
 pub mod loss;
-pub mod render;
 
 use glam::Vec3;
 use image::GrayImage;
@@ -35,8 +35,8 @@ use crate::PhotoError;
 use crate::camera::{animal_box, at_resolution, cropped};
 use crate::keypoints::Keypoint;
 use crate::mask_box::bounding_box;
-use loss::{blur, ground_loss, hard_iou, lean_loss, soft_iou_loss};
-use render::SoftSilhouette;
+use loss::{ground_loss, lean_loss};
+use smalpets_fit::silhouette::{SoftSilhouette, blur, hard_iou, soft_iou_loss};
 
 /// Iteration counts and resolutions of the fit.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]

@@ -3,7 +3,8 @@
 //! Output folder (staged under a temporary name, renamed when complete):
 //! `avatar.safetensors` (Gaussians + face skinning + fitted body), `report.json`
 //! (registration, per-stage held-out PSNR/SSIM, curves, times, options), `preview.png`
-//! (ground truth | Stage I | Stage II on held-out views), `body.glb` (the fitted SMAL
+//! (ground truth | Stage I | Stage II on held-out views), `body_fit.png` (the fitted
+//! body over held-out views, each mask's outline in red), `body.glb` (the fitted SMAL
 //! mesh) and, for `--asset`, the rendered `views/` dataset.
 
 use std::path::PathBuf;
@@ -17,7 +18,7 @@ use smalpets_fit::data::TrainData;
 use smalpets_fit::fit::{BodyStart, CheckpointSpec, FitOutcome, Progress, fit_from};
 use smalpets_fit::options::{FitOptions, Preset};
 use smalpets_fit::register::StartPose;
-use smalpets_photo::silhouette_fit::hypotheses::{START_POSES, start_pose};
+use smalpets_photo::silhouette_fit::hypotheses::{ASSET_START_POSES, start_pose};
 use smalpets_raster::{Rasterizer, RenderOptions};
 use smalpets_rig::avatar::{Avatar, ModelId};
 use smalpets_rig::skinning::FaceSkinning;
@@ -202,12 +203,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     // checkpoint gives the error alone.
     let mut announce = a.resume && !a.quiet && checkpoint.path.exists();
     // A photo's proxy is the body fitted to the photo: the fit keeps that body. Other
-    // assets are registered from the photo fit's starting poses (standing, sitting,
-    // lying).
+    // assets are registered from standing, mid-stride, sitting and lying starts.
     let start = match photo_in_dataset {
         Some((p, m)) => BodyStart::Known(p.initial_body(m)),
-        None => BodyStart::Search(
-            START_POSES
+        None => BodyStart::Search {
+            poses: ASSET_START_POSES
                 .iter()
                 .filter_map(|&name| {
                     let pose = start_pose(&model, name)?;
@@ -217,7 +217,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
                     })
                 })
                 .collect(),
-        ),
+            up: Some(ds.up().to_array()),
+        },
     };
     let mut show = Display::new(a.quiet, a.json);
     let out = fit_from(
@@ -251,6 +252,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     }
 
     let skinning = FaceSkinning::bake(&out.verts, &model.faces, &out.stage2, opts.skinning_k);
+    let binding = smalpets_rig::quality::binding_report(&skinning, &model, &out.verts, &out.stage2);
     let input = a
         .photo
         .image
@@ -270,6 +272,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             "stage2": out.report.stage2,
         },
         "final_body_iou": out.report.final_body_iou,
+        "binding": binding,
         "options": opts,
     });
     let avatar = Avatar {
@@ -294,10 +297,42 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             &root,
         )?;
     }
+    let mut driver = smalpets_rig::drive::Driver::new(&model, &avatar)?;
+    // The guard is part of the fit: an avatar whose motions tear is not a finished one.
+    let check = smalpets_rig::quality::check_library(&mut driver)?;
+    let failing: Vec<&str> = check
+        .iter()
+        .filter(|q| !q.passes())
+        .map(|q| q.motion.as_str())
+        .collect();
+    report["animation_check"] = json!({
+        "passed": check.len() - failing.len(),
+        "motions": check.iter().map(|q| {
+            let mut v = json!(q);
+            v["passes"] = json!(q.passes());
+            v
+        }).collect::<Vec<_>>(),
+        "bounds": {
+            "worst_offset": smalpets_rig::quality::MAX_OFFSET,
+            "worst_stretch": smalpets_rig::quality::MAX_STRETCH,
+            "stretch_p99": smalpets_rig::quality::MAX_STRETCH_P99,
+        },
+    });
+    let poor_fit = reg.poor_fit || !failing.is_empty();
+    report["poor_fit"] = json!(poor_fit);
+    if !failing.is_empty() && !a.quiet {
+        eprintln!(
+            "warning: POOR FIT: motions {} exceed the animation bounds (see report.json \"animation_check\" and body_fit.png)",
+            failing.join(", ")
+        );
+    }
     let text = serde_json::to_string_pretty(&report).expect("report serialises");
     smalpets_core::atomic::write_atomic(root.join("report.json"), text.as_bytes())?;
     write_png(&root.join("preview.png"), &preview(&data, &out)?)?;
-    let mut driver = smalpets_rig::drive::Driver::new(&model, &avatar)?;
+    write_png(
+        &root.join("body_fit.png"),
+        &body_sheet(&data, &out.verts, &model.faces),
+    )?;
     super::render::write_turntable(
         &mut driver,
         &avatar,
@@ -340,6 +375,49 @@ pub fn checkpoint_path(output: &std::path::Path) -> PathBuf {
     let mut name = output.file_name().unwrap_or_default().to_os_string();
     name.push(".checkpoint");
     output.with_file_name(name)
+}
+
+/// The fitted body over up to eight held-out views, the mask's outline in red: where
+/// a leg, the tail or an ear leaves its outline, the avatar will tear there in motion.
+fn body_sheet(data: &TrainData, verts: &[f32], faces: &[[u32; 3]]) -> RgbaImage {
+    let views = data.test_views();
+    let views = &views[..views.len().min(8)];
+    let (w, h) = (views[0].camera.width(), views[0].camera.height());
+    let mesh = smalpets_views::Mesh::from_triangles(
+        verts.chunks_exact(3).map(glam::Vec3::from_slice).collect(),
+        faces.to_vec(),
+        [0.15, 0.45, 0.95, 1.0],
+    );
+    let opts = smalpets_views::MeshRenderOptions {
+        lighting: smalpets_views::Lighting::Lambert,
+        ..Default::default()
+    };
+    let cols = views.len().min(4) as u32;
+    let rows = (views.len() as u32).div_ceil(cols);
+    let mut sheet = RgbaImage::from_pixel(cols * w, rows * h, image::Rgba([255; 4]));
+    let mut gt = Vec::new();
+    for (i, v) in views.iter().enumerate() {
+        v.composite([1.0; 3], &mut gt);
+        let byte = |x: f32| (x.clamp(0.0, 1.0) * 255.0).round() as u8;
+        let photo = RgbaImage::from_fn(w, h, |x, y| {
+            let k = 3 * (y * w + x) as usize;
+            image::Rgba([byte(gt[k]), byte(gt[k + 1]), byte(gt[k + 2]), 255])
+        });
+        let mask = image::GrayImage::from_fn(w, h, |x, y| {
+            image::Luma([byte(v.alpha[(y * w + x) as usize])])
+        });
+        let body = smalpets_views::render_mesh(&mesh, &v.camera, &opts);
+        let tile = smalpets_photo::overlay::fit_overlay(&photo, &mask, &body);
+        let (x0, y0) = ((i as u32 % cols) * w, (i as u32 / cols) * h);
+        image::imageops::overlay(&mut sheet, &tile, i64::from(x0), i64::from(y0));
+    }
+    let zoom = 256u32.div_ceil(w).max(1);
+    image::imageops::resize(
+        &sheet,
+        zoom * sheet.width(),
+        zoom * sheet.height(),
+        image::imageops::FilterType::Nearest,
+    )
 }
 
 /// Ground truth | Stage I | Stage II for up to four held-out views, over white, titled

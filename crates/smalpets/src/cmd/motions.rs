@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::bail;
 use smalpets_rig::drive::Driver;
 use smalpets_rig::motion::{MotionKind, library};
-use smalpets_rig::quality::{MAX_OFFSET, MAX_STRETCH, MAX_STRETCH_P99, measure};
+use smalpets_rig::quality::{CHECK_FPS, MAX_OFFSET, MAX_STRETCH, MAX_STRETCH_P99, check_library};
 
 use super::animate::open_avatar;
 use super::body_model::SmalArg;
@@ -51,8 +51,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "motion", "frames", "worst drift", "p99 drift", "worst stretch", "p99"
     );
     let mut failed = Vec::new();
-    for m in &lib {
-        let q = measure(&mut driver, m, 24.0, 48, 4000)?;
+    for q in check_library(&mut driver)? {
         println!(
             "{:<10} {:>6} {:>8.4} @{:<3} {:>10.4} {:>9.3} @{:<3} {:>8.3}{}",
             q.motion,
@@ -70,7 +69,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         }
     }
     println!(
-        "drift: change of a Gaussian's distance to the posed body surface, in body lengths (bound {MAX_OFFSET}); stretch: scale factor (bounds {MAX_STRETCH} worst, {MAX_STRETCH_P99} p99); @: frame at 24 fps"
+        "drift: change of a Gaussian's distance to the posed body surface, in body lengths (bound {MAX_OFFSET}); stretch: scale factor (bounds {MAX_STRETCH} worst, {MAX_STRETCH_P99} p99); @: frame at {CHECK_FPS} fps"
     );
     if !failed.is_empty() {
         bail!(

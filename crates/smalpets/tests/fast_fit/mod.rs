@@ -15,6 +15,17 @@ pub struct FastFit {
 /// Runs `smalpets fit <input_flag> <input> --preset fast --quiet -o <name>` and checks
 /// that it succeeded and wrote each of `files`.
 pub fn fast_fit(input_flag: &str, input: &Path, name: &str, files: &[&str]) -> FastFit {
+    fast_fit_with(input_flag, input, name, files, &[])
+}
+
+/// [`fast_fit`] with more arguments (`--family cat`, `--option stage1_iters=0`, ...).
+pub fn fast_fit_with(
+    input_flag: &str,
+    input: &Path,
+    name: &str,
+    files: &[&str],
+    more: &[&str],
+) -> FastFit {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join(name);
     let status = Command::new(env!("CARGO_BIN_EXE_smalpets"))
@@ -22,6 +33,7 @@ pub fn fast_fit(input_flag: &str, input: &Path, name: &str, files: &[&str]) -> F
         .arg(input)
         .args(["--preset", "fast", "--quiet", "-o"])
         .arg(&out)
+        .args(more)
         .status()
         .unwrap();
     assert!(status.success());

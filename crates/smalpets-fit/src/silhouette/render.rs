@@ -1,5 +1,5 @@
 //! The differentiable silhouette of a mesh: one flat Gaussian bound to every face (the
-//! Stage I construction of `smalpets_fit::bound`, barycentres fixed at the centroid),
+//! Stage I construction of [`crate::bound`], barycentres fixed at the centroid),
 //! drawn by the splat rasterizer, whose alpha is a smooth coverage image. Its backward
 //! pass carries ∂L/∂alpha to ∂L/∂mean and ∂L/∂Σ of each splat and from there to the
 //! face's three vertices, so any loss on the silhouette reaches the body parameters
@@ -10,11 +10,11 @@
 //! at the outline: the gradient lives on the outline, which is why the loss blurs
 //! (see [`super::loss`]).
 
+use crate::bound::{BoundGaussian, DEFAULT_EPSILON, bound_backward, bound_forward};
+use crate::stage1::cov_grad_matrix;
 use glam::Vec3;
 use rayon::prelude::*;
 use smalpets_core::camera::Camera;
-use smalpets_fit::bound::{BoundGaussian, DEFAULT_EPSILON, bound_backward, bound_forward};
-use smalpets_fit::stage1::cov_grad_matrix;
 use smalpets_raster::{ImageGrads, RasterError, Rasterizer, RenderOptions};
 use smalpets_splat::Gaussians;
 use smalpets_splat::gaussians::logit;

@@ -1,0 +1,496 @@
+//! The body fit to an asset's outlines, between registration and Stage I: the body's
+//! silhouette in every training view is pulled onto the view's mask, so that legs sit
+//! inside legs and the tail inside the tail before any Gaussian is placed.
+//!
+//! Stage I can move the body too, but its pull is photometric and weak (a few hundred
+//! iterations at a small pose rate), so it keeps what registration gave it; the paper's
+//! Stage I starts from a body that already fits. This fit is the same blurred soft-IoU
+//! silhouette loss as the photo fit ([`crate::silhouette`]), averaged over several views
+//! per step at a small working size, in three phases: the limbs first (θ with the
+//! global transform, the shape held), then the shape (β) with them, then per-vertex
+//! offsets d held smooth by a Laplacian and small by ‖d‖² (paper §3). θ is pulled to
+//! the start pose it came from and the root joint held at it, which keeps a leg a leg.
+//!
+//! Every phase ends at a blur of 0.3 px: the rendered coverage inside a body is about
+//! 0.9, not 1, and under a wider blur the soft IoU buys the missing tenth by growing
+//! the body past its outline (measured on the built-in body against its own renders:
+//! ending the shape phase at σ = 1 px grew it 9 % and lost 0.04 IoU; at 0.3 px, 2 %).
+//!
+//! [`BodyFitter::screen`] is the short version registration runs on each start hypothesis (global
+//! transform and β only, the start pose held) to score it by how much of every outline
+//! it explains.
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use smalpets_core::adam::{Adam, AdamConfig};
+use smalpets_core::camera::Camera;
+use smalpets_core::rng::{Rng, seeded};
+use smalpets_smal::losses::{LaplacianLoss, ShapePriorLoss, offsets_l2};
+use smalpets_smal::{BodyModel, BodyParams, Lbs, ParamGrads};
+
+use crate::body::axpy;
+use crate::data::TrainData;
+use crate::silhouette::{SoftSilhouette, blur, hard_iou, soft_iou_loss};
+
+/// Iterations, sizes and rates of the body fit (in `FitOptions::body_fit`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BodyFitOptions {
+    /// Longer side of the masks that screening and the limbs phase work on, pixels.
+    pub size: u32,
+    /// Longer side of the masks of the shape and offset phases (at most the training
+    /// size): a tail or an ear a pixel wide at `size` has too little coverage there to
+    /// be seen leaving its outline.
+    pub fine_size: u32,
+    /// Training views rendered per step (drawn at random).
+    pub views_per_step: usize,
+    /// Iterations of each registration hypothesis's screening.
+    pub screen_iters: usize,
+    /// Views every screening step renders (spread evenly over the training views).
+    pub screen_views: usize,
+    /// Iterations with θ and the global transform free (β held).
+    pub pose_iters: usize,
+    /// Iterations with β free as well.
+    pub shape_iters: usize,
+    /// Iterations with the per-vertex offsets free as well.
+    pub offset_iters: usize,
+    /// Weight of ‖θ − θ_start‖² (the root joint's weight is 1).
+    pub pose_pull: f32,
+    /// Weight of ‖β − β_start‖² (beside the family prior, when the model has one).
+    pub shape_pull: f32,
+    /// Weights of the Laplacian of d and of ‖d‖².
+    pub offset_laplacian: f32,
+    pub offset_l2: f32,
+}
+
+impl Default for BodyFitOptions {
+    fn default() -> Self {
+        Self {
+            size: 64,
+            fine_size: 128,
+            views_per_step: 4,
+            screen_iters: 30,
+            screen_views: 8,
+            pose_iters: 150,
+            shape_iters: 100,
+            offset_iters: 100,
+            pose_pull: 0.02,
+            shape_pull: 2e-3,
+            offset_laplacian: 2000.0,
+            offset_l2: 0.02,
+        }
+    }
+}
+
+/// One view's mask at the working size, with its camera.
+pub struct Outline {
+    pub camera: Camera,
+    pub mask: Vec<f32>,
+}
+
+/// Every view's mask at `size` pixels (longer side), in the views' order.
+pub fn outlines(data: &TrainData, size: u32) -> Vec<Outline> {
+    data.views
+        .iter()
+        .map(|v| {
+            let (w, h) = (v.camera.width(), v.camera.height());
+            let (nw, nh) = smalpets_core::camera::scaled_to_long_side(w, h, size.min(w.max(h)));
+            let mut camera = v.camera;
+            camera.intrinsics = v.camera.intrinsics.resized(nw, nh);
+            let mask = if (nw, nh) == (w, h) {
+                v.alpha.clone()
+            } else {
+                let img = image::GrayImage::from_fn(w, h, |x, y| {
+                    image::Luma([(v.alpha[(y * w + x) as usize] * 255.0).round() as u8])
+                });
+                image::imageops::resize(&img, nw, nh, image::imageops::FilterType::Triangle)
+                    .pixels()
+                    .map(|p| p[0] as f32 / 255.0)
+                    .collect()
+            };
+            Outline { camera, mask }
+        })
+        .collect()
+}
+
+/// The silhouette term on a mesh in one view, 1 − soft IoU of the blurred coverage
+/// against the blurred mask, with its reusable buffers.
+#[derive(Default)]
+pub struct SilhouetteTerm {
+    sil: SoftSilhouette,
+    bufs: [Vec<f32>; 5],
+}
+
+impl SilhouetteTerm {
+    /// Adds `weight` × ∂L/∂verts into `v_verts` and returns L, blurring by `sigma` pixels.
+    pub fn add(
+        &mut self,
+        faces: &[[u32; 3]],
+        verts: &[f32],
+        outline: &Outline,
+        sigma: f32,
+        weight: f32,
+        v_verts: &mut [f32],
+    ) -> Result<f32, crate::FitError> {
+        let o = outline;
+        let (w, h) = (o.camera.width() as usize, o.camera.height() as usize);
+        let alpha = self.sil.render(faces, verts, &o.camera)?;
+        let [a, m, g, ga, tmp] = &mut self.bufs;
+        blur(alpha, w, h, sigma, tmp, a);
+        blur(&o.mask, w, h, sigma, tmp, m);
+        let loss = soft_iou_loss(a, m, g);
+        g.iter_mut().for_each(|x| *x *= weight);
+        blur(g, w, h, sigma, tmp, ga);
+        self.sil.backward(faces, verts, &o.camera, ga, v_verts)?;
+        Ok(loss)
+    }
+
+    /// Hard IoU (coverage ≥ ½ against mask ≥ ½) of the mesh in one view.
+    pub fn iou(
+        &mut self,
+        faces: &[[u32; 3]],
+        verts: &[f32],
+        outline: &Outline,
+    ) -> Result<f32, crate::FitError> {
+        let alpha = self.sil.render(faces, verts, &outline.camera)?;
+        Ok(hard_iou(alpha, &outline.mask))
+    }
+}
+
+/// The body's own silhouette term in Stage I: the Gaussians' photometric pull on the
+/// body is free to drag it off the outlines the body fit put it on (their opacities
+/// can hide a limb that no longer covers its mask), so each step also pulls the mesh's
+/// silhouette onto the step's view's mask.
+pub struct OutlineTerm {
+    outlines: Vec<Outline>,
+    term: SilhouetteTerm,
+}
+
+/// Blur of the Stage I silhouette term, pixels at the fine size: the body fit's last σ,
+/// so the term holds what it reached.
+const KEEP_SIGMA: f32 = 0.3;
+
+impl OutlineTerm {
+    pub fn new(data: &TrainData, size: u32) -> Self {
+        Self {
+            outlines: outlines(data, size),
+            term: SilhouetteTerm::default(),
+        }
+    }
+
+    /// Adds `weight` × the term's gradient for view `view` into `v_verts`; returns it.
+    pub fn add(
+        &mut self,
+        faces: &[[u32; 3]],
+        verts: &[f32],
+        view: usize,
+        weight: f32,
+        v_verts: &mut [f32],
+    ) -> Result<f32, crate::FitError> {
+        self.term.add(
+            faces,
+            verts,
+            &self.outlines[view],
+            KEEP_SIGMA,
+            weight,
+            v_verts,
+        )
+    }
+}
+
+/// Adam rates of one phase (0 freezes a group). Translation and scale rates are
+/// fractions of the asset's size and of the body's scale.
+#[derive(Debug, Clone, Copy)]
+struct Rates {
+    orient: f32,
+    transl: f32,
+    scale: f32,
+    betas: f32,
+    pose: f32,
+    offsets: f32,
+}
+
+/// The optimisation state of one body against a set of outlines.
+pub struct BodyFitter<'m> {
+    model: &'m BodyModel,
+    pub params: BodyParams,
+    opts: BodyFitOptions,
+    /// The asset's size (RMS radius of its hull), which scales the translation rate.
+    size: f32,
+    lbs: Lbs,
+    /// One silhouette term and vertex gradient per view of a step: the views of a step
+    /// render in parallel (at these sizes one render keeps only part of the cores busy).
+    terms: Vec<(SilhouetteTerm, Vec<f32>)>,
+    shape_prior: Option<ShapePriorLoss>,
+    laplacian: LaplacianLoss,
+    grads: ParamGrads,
+    pose_target: Vec<f32>,
+    betas_target: Vec<f32>,
+    verts: Vec<f32>,
+    v_verts: Vec<f32>,
+}
+
+impl<'m> BodyFitter<'m> {
+    /// Starts from `params`, whose pose and shape the pulls hold it near.
+    pub fn new(
+        model: &'m BodyModel,
+        mut params: BodyParams,
+        family: Option<&str>,
+        size: f32,
+        opts: &BodyFitOptions,
+    ) -> Result<Self, crate::FitError> {
+        params.betas.resize(model.num_betas(), 0.0);
+        params
+            .offsets
+            .get_or_insert_with(|| vec![0.0; 3 * model.num_verts()]);
+        let shape_prior = match family.and_then(|f| model.family(f)) {
+            Some(f) => Some(ShapePriorLoss::new(f, model.num_betas())?),
+            None => None,
+        };
+        Ok(Self {
+            model,
+            pose_target: params.pose.clone(),
+            betas_target: params.betas.clone(),
+            params,
+            opts: opts.clone(),
+            size: size.max(1e-6),
+            lbs: Lbs::new(),
+            terms: Vec::new(),
+            shape_prior,
+            laplacian: LaplacianLoss::new(&model.faces, model.num_verts()),
+            grads: ParamGrads::default(),
+            verts: Vec::new(),
+            v_verts: Vec::new(),
+        })
+    }
+
+    fn adam(&self, r: Rates) -> Adam {
+        let p = &self.params;
+        Adam::new(
+            AdamConfig {
+                eps: 1e-8,
+                ..Default::default()
+            },
+            &[
+                (r.orient, 3),
+                (r.transl * self.size, 3),
+                (r.scale * p.scale.abs().max(1e-3), 1),
+                (r.betas, p.betas.len()),
+                (r.pose, p.pose.len()),
+                (r.offsets, 3 * self.model.num_verts()),
+            ],
+        )
+    }
+
+    /// `iters` steps, each on the outlines `pick(iteration)` chooses, blurring from
+    /// `sigma.0` to `sigma.1` pixels.
+    fn run(
+        &mut self,
+        outlines: &[Outline],
+        iters: usize,
+        sigma: (f32, f32),
+        rates: Rates,
+        mut pick: impl FnMut(usize) -> Vec<usize>,
+    ) -> Result<(), crate::FitError> {
+        let mut adam = self.adam(rates);
+        for it in 0..iters {
+            let t = it as f32 / (iters.max(2) - 1) as f32;
+            let views: Vec<&Outline> = pick(it).into_iter().map(|i| &outlines[i]).collect();
+            self.step(&views, sigma.0 + (sigma.1 - sigma.0) * t, &mut adam, rates)?;
+        }
+        Ok(())
+    }
+
+    fn step(
+        &mut self,
+        views: &[&Outline],
+        sigma: f32,
+        adam: &mut Adam,
+        rates: Rates,
+    ) -> Result<f32, crate::FitError> {
+        let model = self.model;
+        self.verts.clear();
+        self.verts
+            .extend_from_slice(&self.lbs.forward(model, &self.params)?.verts);
+        self.v_verts.clear();
+        self.v_verts.resize(self.verts.len(), 0.0);
+        let share = 1.0 / views.len().max(1) as f32;
+        if self.terms.len() < views.len() {
+            self.terms.resize_with(views.len(), Default::default);
+        }
+        let verts = &self.verts;
+        let losses: Vec<Result<f32, crate::FitError>> = self.terms[..views.len()]
+            .par_iter_mut()
+            .zip(views)
+            .map(|((term, v), o)| {
+                v.clear();
+                v.resize(verts.len(), 0.0);
+                term.add(&model.faces, verts, o, sigma, share, v)
+            })
+            .collect();
+        let mut loss = 0.0;
+        for (l, (_, v)) in losses.into_iter().zip(&self.terms) {
+            loss += share * l?;
+            axpy(1.0, v, &mut self.v_verts);
+        }
+        self.lbs
+            .backward(model, &self.v_verts, None, &mut self.grads);
+        self.add_priors(rates.offsets > 0.0);
+        let p = &mut self.params;
+        let offsets = p
+            .offsets
+            .get_or_insert_with(|| vec![0.0; 3 * model.num_verts()]);
+        let gr = &self.grads;
+        adam.step(
+            &mut [
+                &mut p.global_orient,
+                &mut p.transl,
+                std::slice::from_mut(&mut p.scale),
+                &mut p.betas,
+                &mut p.pose,
+                offsets,
+            ],
+            &[
+                &gr.global_orient,
+                &gr.transl,
+                std::slice::from_ref(&gr.scale),
+                &gr.betas,
+                &gr.pose,
+                &gr.offsets,
+            ],
+        );
+        p.scale = p.scale.max(1e-3);
+        Ok(loss)
+    }
+
+    /// Adds the pulls and the offsets' regularisers into `self.grads`.
+    fn add_priors(&mut self, offsets: bool) {
+        let (g, p, o) = (&mut self.grads, &self.params, &self.opts);
+        for ((gi, b), t) in g.betas.iter_mut().zip(&p.betas).zip(&self.betas_target) {
+            *gi += 2.0 * o.shape_pull * (b - t);
+        }
+        if let Some(prior) = &self.shape_prior {
+            let mut gb = vec![0.0; g.betas.len()];
+            prior.eval(&p.betas, Some(&mut gb));
+            axpy(o.shape_pull, &gb, &mut g.betas);
+        }
+        for (j, ((gi, th), t)) in g
+            .pose
+            .iter_mut()
+            .zip(&p.pose)
+            .zip(&self.pose_target)
+            .enumerate()
+        {
+            let w = if j < 3 { 1.0 } else { o.pose_pull };
+            *gi += 2.0 * w * (th - t);
+        }
+        match (&p.offsets, offsets) {
+            (Some(d), true) => {
+                let mut gd = vec![0.0; d.len()];
+                self.laplacian.eval(d, Some(&mut gd));
+                axpy(o.offset_laplacian, &gd, &mut g.offsets);
+                gd.iter_mut().for_each(|x| *x = 0.0);
+                offsets_l2(d, Some(&mut gd));
+                axpy(o.offset_l2, &gd, &mut g.offsets);
+            }
+            _ => g.offsets.iter_mut().for_each(|x| *x = 0.0),
+        }
+    }
+
+    /// Mean hard IoU (coverage ≥ ½ against mask ≥ ½) over `views` of `outlines`.
+    pub fn iou(&mut self, outlines: &[Outline], views: &[usize]) -> Result<f32, crate::FitError> {
+        let verts = self.lbs.forward(self.model, &self.params)?.verts.clone();
+        let mut total = 0.0;
+        if self.terms.is_empty() {
+            self.terms.push(Default::default());
+        }
+        for &i in views {
+            total += self.terms[0]
+                .0
+                .iou(&self.model.faces, &verts, &outlines[i])?;
+        }
+        Ok(total / views.len().max(1) as f32)
+    }
+
+    /// Registration's screening of a start: global transform and β only, on
+    /// `screen_views` evenly spread views of `train`; returns the mean IoU over those.
+    pub fn screen(
+        &mut self,
+        outlines: &[Outline],
+        train: &[usize],
+    ) -> Result<f32, crate::FitError> {
+        let views: Vec<usize> = spread(train.len(), self.opts.screen_views)
+            .into_iter()
+            .map(|i| train[i])
+            .collect();
+        let rates = Rates {
+            orient: 0.02,
+            transl: 0.01,
+            scale: 0.01,
+            betas: 0.03,
+            pose: 0.0,
+            offsets: 0.0,
+        };
+        let iters = self.opts.screen_iters;
+        let picked = views.clone();
+        self.run(outlines, iters, (2.0, 1.0), rates, |_| picked.clone())?;
+        self.iou(outlines, &views)
+    }
+
+    /// The full fit (limbs on `coarse`, then shape, then offsets on `fine`) on random
+    /// views of `train` per step.
+    pub fn fit(
+        &mut self,
+        coarse: &[Outline],
+        fine: &[Outline],
+        train: &[usize],
+        seed: u64,
+    ) -> Result<(), crate::FitError> {
+        let o = self.opts.clone();
+        let n = train.len();
+        let k = o.views_per_step.clamp(1, n.max(1));
+        let mut rng = seeded(seed ^ 0xB0D1);
+        let mut pick = move |_| {
+            (0..k)
+                .map(|_| train[rng.random_range(0..n)])
+                .collect::<Vec<_>>()
+        };
+        let limbs = Rates {
+            orient: 0.01,
+            transl: 0.004,
+            scale: 0.004,
+            betas: 0.0,
+            pose: 0.02,
+            offsets: 0.0,
+        };
+        self.run(coarse, o.pose_iters, (1.5, 0.3), limbs, &mut pick)?;
+        let shape = Rates {
+            betas: 0.03,
+            pose: 0.01,
+            ..limbs
+        };
+        self.run(fine, o.shape_iters, (1.0, 0.3), shape, &mut pick)?;
+        let detail = Rates {
+            orient: 0.002,
+            transl: 0.001,
+            scale: 0.001,
+            betas: 0.0,
+            pose: 0.005,
+            offsets: 1e-3,
+        };
+        self.run(fine, o.offset_iters, (0.6, 0.3), detail, &mut pick)?;
+        Ok(())
+    }
+
+    /// The posed vertices of the current parameters.
+    pub fn verts(&mut self) -> Result<Vec<f32>, crate::FitError> {
+        Ok(self.lbs.forward(self.model, &self.params)?.verts.clone())
+    }
+}
+
+/// `k` indices spread evenly over `0..n` (all of them when `k ≥ n`).
+fn spread(n: usize, k: usize) -> Vec<usize> {
+    if k >= n {
+        return (0..n).collect();
+    }
+    (0..k).map(|i| i * n / k).collect()
+}
