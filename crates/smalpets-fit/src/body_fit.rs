@@ -51,7 +51,13 @@ pub struct BodyFitOptions {
     pub pose_iters: usize,
     /// Iterations with β free as well.
     pub shape_iters: usize,
-    /// Iterations with the per-vertex offsets free as well.
+    /// Iterations with the per-vertex offsets free as well. Offsets that thin a leg to
+    /// its outline shrink the faces where it meets the body, and the deepest library
+    /// poses then stretch the Gaussians there more: on the demo dog at `fast`,
+    /// give_paw's worst stretch went from 2.6 to 4.0 (over the guard's 3.5) with 40
+    /// offset iterations, for a registration IoU of 0.93 against 0.90; so `fast` (the
+    /// demo's preset) has none. At `default` on the SPAR3D husky and horse, the tabby
+    /// and the Fox the worst stretch of every motion stayed ≤ 2.1 with 100.
     pub offset_iters: usize,
     /// Weight of ‖θ − θ_start‖² (the root joint's weight is 1).
     pub pose_pull: f32,

@@ -27,9 +27,11 @@ pub struct DensifyOptions {
     /// Upper bound on the number of Gaussians.
     pub max_count: usize,
     /// Prune Gaussians farther than this from the body's surface, in body lengths
-    /// (0 disables): skinning would carry them with faces they do not sit on, and
-    /// motion drags them off as loose splats. L_dist pulls the body towards the cloud,
-    /// not the cloud in, so nothing else removes them.
+    /// (0 disables), while densifying and once at the end of Stage II: skinning would
+    /// carry them with faces they do not sit on, and motion drags them off as loose
+    /// splats. L_dist pulls the body towards the cloud, not the cloud in, so nothing
+    /// else removes them. 0.05 body lengths is a quarter of a dog's leg length; the
+    /// body fitted to the outlines leaves fur and ears well inside it.
     pub max_body_distance: f32,
 }
 
@@ -41,7 +43,7 @@ impl Default for DensifyOptions {
             min_opacity: 0.005,
             max_scale: 0.1,
             max_count: 150_000,
-            max_body_distance: 0.08,
+            max_body_distance: 0.05,
         }
     }
 }
@@ -96,6 +98,15 @@ pub struct DensifyReport {
 fn max_scale(g: &Gaussians, i: usize) -> f32 {
     let s = &g.log_scales[3 * i..3 * i + 3];
     s[0].max(s[1]).max(s[2]).exp()
+}
+
+/// The Gaussians of `g` whose `keep` is true, in order.
+pub fn retain(g: &Gaussians, keep: &[bool]) -> Gaussians {
+    let mut out = Gaussians::new(g.sh_degree);
+    for (i, _) in keep.iter().enumerate().filter(|(_, k)| **k) {
+        copy_one(g, i, &mut out);
+    }
+    out
 }
 
 fn copy_one(src: &Gaussians, i: usize, dst: &mut Gaussians) {

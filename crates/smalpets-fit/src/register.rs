@@ -125,17 +125,21 @@ impl Default for RegistrationOptions {
 }
 
 impl RegistrationOptions {
-    /// The search of a fit preset: `fast` shortens the body fit's phases (seconds
-    /// matter more than the last percent of IoU there), `paper` lengthens them.
+    /// The search of a fit preset: `fast` shortens the screening and the body fit's
+    /// phases and leaves out its offsets (screening one orientation per start and
+    /// fitting two finalists registered the SPAR3D horse sitting, so the search keeps
+    /// its width) (seconds, and a clean demo, matter more than the last
+    /// percent of IoU there; see `BodyFitOptions::offset_iters`); `paper` lengthens them.
     pub fn for_preset(preset: crate::options::Preset) -> Self {
         use crate::options::Preset;
         let d = BodyFitOptions::default();
         let body_fit = match preset {
             Preset::Fast => BodyFitOptions {
-                screen_iters: 15,
+                screen_iters: 10,
+                screen_views: 6,
                 pose_iters: 60,
                 shape_iters: 40,
-                offset_iters: 40,
+                offset_iters: 0,
                 ..d
             },
             Preset::Default => d,

@@ -64,10 +64,6 @@ impl MotionQuality {
     }
 }
 
-/// A Gaussian farther than this from the rest body's surface, in body lengths, is
-/// counted as beyond the body: skinning carries it with faces it does not sit on.
-pub const FAR_FROM_BODY: f32 = 0.05;
-
 /// How the baked skinning binds the avatar's Gaussians to the body's parts.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct BindingReport {
@@ -77,18 +73,23 @@ pub struct BindingReport {
     /// within two joints up or down: bound to another limb (a sibling), or to the torso
     /// across a gap. None when the model has no part labels.
     pub across_parts: Option<usize>,
-    /// Gaussians farther than [`FAR_FROM_BODY`] body lengths from the surface.
+    /// Gaussians farther than `far` body lengths from the surface (skinning carries
+    /// them with faces they do not sit on).
     pub far_from_body: usize,
+    pub far: f32,
     /// The farthest Gaussian's distance, body lengths.
     pub max_distance: f32,
 }
 
-/// The binding of `skin` (baked on `rest_verts` of `model`) for the rest cloud `g`.
+/// The binding of `skin` (baked on `rest_verts` of `model`) for the rest cloud `g`;
+/// `far` is the distance from the surface, in body lengths, beyond which a Gaussian
+/// counts as off the body.
 pub fn binding_report(
     skin: &FaceSkinning,
     model: &BodyModel,
     rest_verts: &[f32],
     g: &Gaussians,
+    far: f32,
 ) -> BindingReport {
     let mesh = MeshDistance::new(rest_verts, &model.faces);
     let body = body_length(rest_verts);
@@ -105,12 +106,12 @@ pub fn binding_report(
     };
     let adjacent = |a: u32, b: u32| a == b || up_to_two(a, b) || up_to_two(b, a);
     let k = skin.k;
-    let (mut across, mut far, mut max_distance) = (0, 0, 0.0f32);
+    let (mut across, mut beyond, mut max_distance) = (0, 0, 0.0f32);
     for i in 0..g.len() {
         let on = mesh.closest(Vec3::from_slice(&g.means[3 * i..3 * i + 3]));
         let d = on.distance / body;
         max_distance = max_distance.max(d);
-        far += (d > FAR_FROM_BODY) as usize;
+        beyond += (d > far) as usize;
         if let Some(parts) = parts {
             let home = parts[on.face as usize];
             let bound = &skin.faces[i * k..(i + 1) * k];
@@ -120,7 +121,8 @@ pub fn binding_report(
     BindingReport {
         gaussians: g.len(),
         across_parts: parts.map(|_| across),
-        far_from_body: far,
+        far_from_body: beyond,
+        far,
         max_distance,
     }
 }

@@ -23,6 +23,7 @@ fn fast_fit_of_the_fox_beats_an_empty_render() {
             "body.glb",
             "turntable.gif",
         ],
+        &[],
     );
     let (out, report) = (&fit.out, &fit.report);
     let psnr = |stage: &str| report["stages"][stage]["heldout"]["psnr"].as_f64().unwrap();

@@ -31,6 +31,7 @@ fn fast_fit_of_the_cartoon_dog_photo() {
             "turntable.gif",
             "avatar_mask.png",
         ],
+        &[],
     );
     let report = &fit.report;
     let avatar = smalpets_rig::avatar::Avatar::load(&fit.out.join("avatar.safetensors")).unwrap();

@@ -1,15 +1,17 @@
 //! Registration on real image-to-3D outputs whose pose a person wrote down
 //! (`../shared/testdata/generated/PROVENANCE.md`): the SPAR3D husky sits, the SPAR3D
-//! horse walks. Each must be registered in that pose, with its body on the outlines
-//! (held-out silhouette IoU), and the fit must record every hypothesis it scored.
-//! Registration and the body fit only (`stage1_iters=0`, `stage2_iters=0`), `fast`.
+//! horse walks. Each must be registered in that pose, not flagged as a poor fit
+//! (held-out silhouette IoU at least `POOR_IOU`), and the fit must record every
+//! hypothesis it scored. Registration and the body fit only (`stage1_iters=0`,
+//! `stage2_iters=0`), `fast`.
 
 mod fast_fit;
 
 use smalpets_core::testdata::shared;
+use smalpets_fit::register::POOR_IOU;
 
 fn register_only(asset: &str, family: &str) -> serde_json::Value {
-    let fit = fast_fit::fast_fit_with(
+    let fit = fast_fit::fast_fit(
         "--asset",
         &shared(asset),
         "reg",
@@ -25,6 +27,11 @@ fn register_only(asset: &str, family: &str) -> serde_json::Value {
             "densify_until=0",
         ],
     );
+    let sheet = image::open(fit.out.join("body_fit.png")).unwrap();
+    assert!(
+        sheet.width() >= 256,
+        "body_fit.png shows the views large enough to judge"
+    );
     let r = fit.report["registration"].clone();
     eprintln!(
         "{asset}: from {} as {}, held-out IoU {:.3}, {} hypotheses",
@@ -34,6 +41,11 @@ fn register_only(asset: &str, family: &str) -> serde_json::Value {
         r["hypotheses"].as_array().unwrap().len()
     );
     assert!(r["hypotheses"].as_array().unwrap().len() >= 4);
+    let iou = r["iou"].as_f64().unwrap() as f32;
+    assert!(
+        iou >= POOR_IOU && r["poor_fit"] == false,
+        "held-out IoU {iou}"
+    );
     r
 }
 
@@ -44,7 +56,6 @@ fn the_sitting_husky_is_registered_sitting() {
         "dog",
     );
     assert_eq!(r["pose"], "sit");
-    assert!(r["iou"].as_f64().unwrap() >= 0.85, "{}", r["iou"]);
 }
 
 #[test]
@@ -52,5 +63,4 @@ fn the_walking_horse_is_registered_standing_or_walking() {
     let r = register_only("testdata/generated/spar3d_horse_walking.glb", "horse");
     let pose = r["pose"].as_str().unwrap();
     assert!(pose == "stand" || pose == "walk", "registered as {pose}");
-    assert!(r["iou"].as_f64().unwrap() >= 0.85, "{}", r["iou"]);
 }

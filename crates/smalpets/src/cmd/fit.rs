@@ -252,7 +252,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     }
 
     let skinning = FaceSkinning::bake(&out.verts, &model.faces, &out.stage2, opts.skinning_k);
-    let binding = smalpets_rig::quality::binding_report(&skinning, &model, &out.verts, &out.stage2);
+    let binding = smalpets_rig::quality::binding_report(
+        &skinning,
+        &model,
+        &out.verts,
+        &out.stage2,
+        opts.densify.max_body_distance,
+    );
     let input = a
         .photo
         .image

@@ -12,14 +12,9 @@ pub struct FastFit {
     pub report: serde_json::Value,
 }
 
-/// Runs `smalpets fit <input_flag> <input> --preset fast --quiet -o <name>` and checks
-/// that it succeeded and wrote each of `files`.
-pub fn fast_fit(input_flag: &str, input: &Path, name: &str, files: &[&str]) -> FastFit {
-    fast_fit_with(input_flag, input, name, files, &[])
-}
-
-/// [`fast_fit`] with more arguments (`--family cat`, `--option stage1_iters=0`, ...).
-pub fn fast_fit_with(
+/// Runs `smalpets fit <input_flag> <input> --preset fast --quiet -o <name> <more...>`
+/// and checks that it succeeded and wrote each of `files`.
+pub fn fast_fit(
     input_flag: &str,
     input: &Path,
     name: &str,
