@@ -30,8 +30,8 @@ pub struct DensifyOptions {
     /// (0 disables), while densifying and once at the end of Stage II: skinning would
     /// carry them with faces they do not sit on, and motion drags them off as loose
     /// splats. L_dist pulls the body towards the cloud, not the cloud in, so nothing
-    /// else removes them. 0.05 body lengths is a quarter of a dog's leg length; the
-    /// body fitted to the outlines leaves fur and ears well inside it.
+    /// else removes them. At 0.05 the SPAR3D horse lost its mane and tail tip
+    /// (Stage II 35.1 → 30.5 dB at `default`); 0.08 kept 35.1 dB.
     pub max_body_distance: f32,
 }
 
@@ -43,7 +43,7 @@ impl Default for DensifyOptions {
             min_opacity: 0.005,
             max_scale: 0.1,
             max_count: 150_000,
-            max_body_distance: 0.05,
+            max_body_distance: 0.08,
         }
     }
 }

@@ -80,8 +80,7 @@ impl FreeCloud {
     /// The final cloud without the Gaussians beyond `densify.max_body_distance` of the
     /// final body (flat vertices, faces), and how many went: density control stops at
     /// `densify_until`, and a Gaussian that drifts off after it would be skinned to
-    /// faces it does not sit on. Measured on the SPAR3D horse (`default`): 48 of
-    /// 49,740 beyond 0.05 body lengths.
+    /// faces it does not sit on.
     pub fn into_bound_gaussians(
         self,
         body: (&[f32], &[[u32; 3]]),
