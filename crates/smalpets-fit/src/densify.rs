@@ -27,7 +27,7 @@ pub struct DensifyOptions {
     /// Upper bound on the number of Gaussians.
     pub max_count: usize,
     /// Prune Gaussians farther than this from the body's surface, in body lengths
-    /// (0 disables), while densifying and once at the end of Stage II: skinning would
+    /// (0 disables), while densifying: skinning would
     /// carry them with faces they do not sit on, and motion drags them off as loose
     /// splats. L_dist pulls the body towards the cloud, not the cloud in, so nothing
     /// else removes them. At 0.05 the SPAR3D horse lost its mane and tail tip
@@ -98,15 +98,6 @@ pub struct DensifyReport {
 fn max_scale(g: &Gaussians, i: usize) -> f32 {
     let s = &g.log_scales[3 * i..3 * i + 3];
     s[0].max(s[1]).max(s[2]).exp()
-}
-
-/// The Gaussians of `g` whose `keep` is true, in order.
-pub fn retain(g: &Gaussians, keep: &[bool]) -> Gaussians {
-    let mut out = Gaussians::new(g.sh_degree);
-    for (i, _) in keep.iter().enumerate().filter(|(_, k)| **k) {
-        copy_one(g, i, &mut out);
-    }
-    out
 }
 
 fn copy_one(src: &Gaussians, i: usize, dst: &mut Gaussians) {

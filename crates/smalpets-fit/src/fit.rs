@@ -46,9 +46,6 @@ pub struct StageReport {
     pub iters: usize,
     pub seconds: f32,
     pub gaussians: usize,
-    /// Gaussians pruned at the end for lying beyond `densify.max_body_distance` of the
-    /// body (Stage II; see `FreeCloud::into_bound_gaussians`).
-    pub pruned_far: usize,
     pub heldout: Quality,
     pub curve: Vec<CurvePoint>,
 }
@@ -359,7 +356,6 @@ pub fn fit_from(
         let g1 = stage1::detach(&mut body, cloud)?;
         let q1 = photo.evaluate(&g1, &data.test_views(), &eval_opts)?;
         let report = StageReport {
-            pruned_far: 0,
             iters: opts.stage1_iters,
             seconds: before + t0.elapsed().as_secs_f32(),
             gaussians: g1.len(),
@@ -432,8 +428,7 @@ pub fn fit_from(
             free.g.len(),
         );
     }
-    let verts = body.forward()?.to_vec();
-    let (g2, pruned_far) = free.into_bound_gaussians((&verts, &model.faces), opts);
+    let g2 = free.into_gaussians();
     let q2 = photo.evaluate(&g2, &data.test_views(), &eval_opts)?;
     progress(Progress {
         stage: "stage2",
@@ -447,10 +442,10 @@ pub fn fit_from(
         iters: opts.stage2_iters,
         seconds: before + t1.elapsed().as_secs_f32(),
         gaussians: g2.len(),
-        pruned_far,
         heldout: q2,
         curve,
     };
+    let verts = body.forward()?.to_vec();
     let final_body_iou = silhouette_iou(model, &verts, data);
     Ok(FitOutcome {
         params: body.params.clone(),

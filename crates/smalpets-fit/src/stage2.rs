@@ -21,7 +21,7 @@ use smalpets_splat::Gaussians;
 use crate::body::Body;
 use crate::body_fit::OutlineTerm;
 use crate::data::TrainData;
-use crate::densify::{DensifyReport, DensifyStats, densify_and_prune, reset_opacity, retain};
+use crate::densify::{DensifyReport, DensifyStats, densify_and_prune, reset_opacity};
 use crate::mesh_distance::{MeshDistance, body_length};
 use crate::options::FitOptions;
 use crate::photo_step::PhotoStep;
@@ -75,24 +75,6 @@ impl FreeCloud {
     pub fn into_gaussians(mut self) -> Gaussians {
         sh_bands::merge(&self.sh_dc, &self.sh_rest, self.g.sh_degree, &mut self.g.sh);
         self.g
-    }
-
-    /// The final cloud without the Gaussians beyond `densify.max_body_distance` of the
-    /// final body (flat vertices, faces), and how many went: density control stops at
-    /// `densify_until`, and a Gaussian that drifts off after it would be skinned to
-    /// faces it does not sit on.
-    pub fn into_bound_gaussians(
-        self,
-        body: (&[f32], &[[u32; 3]]),
-        opts: &FitOptions,
-    ) -> (Gaussians, usize) {
-        let g = self.into_gaussians();
-        let far = far_from_body(&g, body, opts.densify.max_body_distance);
-        if !far.contains(&true) {
-            return (g, 0);
-        }
-        let keep: Vec<bool> = far.iter().map(|f| !f).collect();
-        (retain(&g, &keep), far.iter().filter(|f| **f).count())
     }
 
     fn strides(&self) -> [usize; GROUPS] {
