@@ -486,11 +486,6 @@ impl<'m> BodyFitter<'m> {
         self.run(fine, o.offset_iters, (0.6, 0.3), detail, &mut pick)?;
         Ok(())
     }
-
-    /// The posed vertices of the current parameters.
-    pub fn verts(&mut self) -> Result<Vec<f32>, crate::FitError> {
-        Ok(self.lbs.forward(self.model, &self.params)?.verts.clone())
-    }
 }
 
 /// `k` indices spread evenly over `0..n` (all of them when `k ≥ n`).
