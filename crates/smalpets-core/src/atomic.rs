@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 /// message: smalpets prints error chains (`{:#}`), which would otherwise say it twice.
 #[derive(Debug, thiserror::Error)]
 pub enum WriteError {
-    #[error("cannot write {path}")]
+    #[error("{}: cannot be written", path.display())]
     Io {
         path: PathBuf,
         #[source]
@@ -23,9 +23,20 @@ pub enum WriteError {
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> WriteError + '_ {
-    move |source| WriteError::Io {
+    move |e| WriteError::Io {
         path: path.to_path_buf(),
-        source,
+        source: plain(e),
+    }
+}
+
+/// The operating system's error without the ` at path "<temporary name>"` tempfile
+/// appends (its wrapper is private, so the text is all there is to go by): the user
+/// named `path`, and the hidden staging name would only mislead.
+fn plain(e: std::io::Error) -> std::io::Error {
+    let text = e.to_string();
+    match text.rfind(" at path \"") {
+        Some(i) if e.raw_os_error().is_none() => std::io::Error::new(e.kind(), &text[..i]),
+        _ => e,
     }
 }
 
@@ -89,6 +100,19 @@ pub fn sweep_stale(dir: impl AsRef<Path>) {
     }
 }
 
+/// [`sweep_stale`] of `dir`, once per folder per process: a fit writes hundreds of
+/// files into the same few folders, and a killed run's leftovers need finding once.
+fn sweep_once(dir: &Path) {
+    static SWEPT: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+    let key = dir.canonicalize().unwrap_or_else(|_| dir.to_path_buf());
+    let mut swept = SWEPT.lock().unwrap_or_else(|e| e.into_inner());
+    if !swept.contains(&key) {
+        swept.push(key);
+        drop(swept);
+        sweep_stale(dir);
+    }
+}
+
 /// Temp files are private (0600) by default; an output is meant to be shared like any
 /// file the user writes, so it gets `mode` less the umask, as `open(2)` would give it.
 fn shareable(builder: &mut tempfile::Builder<'_, '_>, mode: u32) {
@@ -111,7 +135,7 @@ pub fn write_atomic_with(
 ) -> Result<(), WriteError> {
     let path = path.as_ref();
     let dir = parent_dir(path);
-    sweep_stale(dir);
+    sweep_once(dir);
     let mut builder = tempfile::Builder::new();
     shareable(&mut builder, 0o666);
     let tmp = builder
@@ -290,6 +314,22 @@ mod tests {
         for k in &kept {
             assert!(dir.path().join(k).exists(), "{k} was removed");
         }
+    }
+
+    #[test]
+    fn errors_name_the_destination_not_the_temporary() {
+        let e = write_atomic("/nonexistent-dir-smalpets/x.png", b"x").unwrap_err();
+        let cause = std::error::Error::source(&e).unwrap().to_string();
+        assert!(
+            !cause.contains(".smalpets-") && !cause.contains("at path"),
+            "{cause}"
+        );
+        let e = StagedDir::new("/nonexistent-dir-smalpets/out")
+            .err()
+            .unwrap();
+        let all = format!("{e}: {}", std::error::Error::source(&e).unwrap());
+        assert!(all.starts_with("/nonexistent-dir-smalpets/out: "), "{all}");
+        assert!(!all.contains(".smalpets-"), "{all}");
     }
 
     #[test]

@@ -1,6 +1,10 @@
 //! Locating the shared fixtures (`../shared/...` beside the repository) from tests and
 //! benchmarks, with one clear message when they are absent. The SMAL data there may
 //! not be redistributed, so it is only ever read in place, never copied.
+//!
+//! A user's clone has no `../shared`: a test that needs it starts with
+//! [`needs_shared!`](crate::needs_shared), which skips the test with one line saying so;
+//! CI (`SMALPETS_REQUIRE_CHECKERS=1`, [`checkers_required`]) fails it instead.
 
 use std::path::PathBuf;
 
@@ -8,7 +12,7 @@ use std::path::PathBuf;
 /// found by walking up from the current directory.
 pub fn shared_dir() -> Option<PathBuf> {
     if let Ok(p) = std::env::var("SMALPETS_SHARED") {
-        return Some(PathBuf::from(p));
+        return Some(PathBuf::from(p)).filter(|p| p.join("DESIGN.md").exists());
     }
     let mut dir = std::env::current_dir().ok()?;
     loop {
@@ -38,8 +42,31 @@ pub fn shared(rel: &str) -> PathBuf {
     p
 }
 
-/// Whether tests that need an outside checker (a Python reader, the glTF validator)
-/// must fail rather than skip when it is missing: `.ci/run` sets
+/// Whether the shared fixtures are here for `test`; when they are not, one line on
+/// stderr says that `test` is skipped, or (with [`checkers_required`]) a panic fails it.
+pub fn shared_present(test: &str) -> bool {
+    if shared_dir().is_some() {
+        return true;
+    }
+    let why = "the shared fixtures folder (`shared/` beside the repository, or SMALPETS_SHARED) is absent";
+    assert!(!checkers_required(), "{test}: {why}");
+    eprintln!("skipped {test}: {why}");
+    false
+}
+
+/// Skips the calling test (returns from it) when the shared fixtures are absent; in CI
+/// their absence fails it. See [`shared_present`].
+#[macro_export]
+macro_rules! needs_shared {
+    () => {
+        if !$crate::testdata::shared_present(concat!(file!(), ":", line!())) {
+            return;
+        }
+    };
+}
+
+/// Whether tests that need an outside checker (a Python reader, the glTF validator) or
+/// the shared fixtures must fail rather than skip when it is missing: `.ci/run` sets
 /// `SMALPETS_REQUIRE_CHECKERS=1`, so CI always runs them while a bare clone passes.
 pub fn checkers_required() -> bool {
     std::env::var("SMALPETS_REQUIRE_CHECKERS").is_ok_and(|v| v == "1")

@@ -15,14 +15,14 @@ pub enum ExportError {
     EmptyClip { clip: String },
     #[error("motion `{clip}`: the frame rate {fps} is not a positive number")]
     BadFps { clip: String, fps: f32 },
-    #[error("motion `{clip}`, frame {frame}: {source}")]
+    #[error("motion `{clip}`, frame {frame}: the body cannot be posed")]
     Pose {
         clip: String,
         frame: usize,
         #[source]
         source: smalpets_smal::SmalError,
     },
-    #[error("the avatar's own body parameters do not fit the body model: {0}")]
+    #[error("the avatar's own body parameters do not fit the body model")]
     AvatarParams(#[source] smalpets_smal::SmalError),
     #[error(transparent)]
     Write(#[from] smalpets_core::atomic::WriteError),

@@ -33,6 +33,9 @@ pub struct DensifyOptions {
     /// else removes them. At 0.05 the SPAR3D horse lost its mane and tail tip
     /// (Stage II 35.1 → 30.5 dB at `default`); 0.08 kept 35.1 dB.
     pub max_body_distance: f32,
+    /// Opacity every Gaussian is reset to every `opacity_reset_every` iterations while
+    /// densifying (3DGS: 0.01), so that floaters must earn their opacity back.
+    pub reset_opacity: f32,
 }
 
 impl Default for DensifyOptions {
@@ -44,6 +47,7 @@ impl Default for DensifyOptions {
             max_scale: 0.1,
             max_count: 150_000,
             max_body_distance: 0.08,
+            reset_opacity: 0.01,
         }
     }
 }

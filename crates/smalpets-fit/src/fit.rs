@@ -117,7 +117,7 @@ struct Checkpoint {
 /// A checkpoint file is one text line, `FORMAT stage=N`, that `head -1` reads, then the
 /// [`Checkpoint`] in postcard: the state is tens of millions of floats, which JSON
 /// wrote at 10x the time and 3x the size.
-const CHECKPOINT_FORMAT: &str = "smalpets-fit-checkpoint-3";
+pub const CHECKPOINT_FORMAT: &str = "smalpets-fit-checkpoint-4";
 
 impl StageState {
     fn number(&self) -> u8 {
@@ -226,6 +226,7 @@ pub fn fit_from(
     checkpoint: Option<&CheckpointSpec>,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<FitOutcome, crate::FitError> {
+    opts.validate(model.num_joints())?;
     if data.train.is_empty() {
         return Err(crate::FitError::NoTrainViews);
     }
@@ -235,7 +236,7 @@ pub fn fit_from(
     };
     let registration = match (&resumed, start) {
         (Some(c), _) => c.registration.clone(),
-        (None, BodyStart::Known(p)) => register_known(model, data, p.clone())?,
+        (None, BodyStart::Known(p)) => register_known(model, data, p.clone(), &opts.registration)?,
         (None, BodyStart::Search { poses, up }) => register(
             model,
             data,

@@ -15,7 +15,6 @@
 //! - [`image_loss`]: the photometric loss L_rgb = (1−λ)·L1 + λ·(1−SSIM) with its
 //!   gradient, and PSNR/SSIM for reports.
 //! - [`densify`]: 3DGS adaptive density control (clone, split, prune, opacity reset).
-//! - [`mesh_distance`]: Stage II point-to-mesh distance, gradient to the mesh only.
 //! - [`splat_reg`]: opacity, opacity-entropy and scale regularisers on the Gaussians.
 //! - [`options`]: every weight, learning rate and schedule, and the fast/default/paper presets.
 
@@ -27,7 +26,6 @@ pub mod densify;
 pub mod fit;
 pub mod hull;
 pub mod image_loss;
-pub mod mesh_distance;
 pub mod options;
 pub mod photo_step;
 pub mod register;
@@ -48,7 +46,9 @@ pub enum FitError {
     NoForeground,
     #[error("the dataset has no training views")]
     NoTrainViews,
-    #[error("cannot resume from {path}: {problem}")]
+    #[error(transparent)]
+    Option(#[from] crate::options::OptionError),
+    #[error("{}: cannot resume from this checkpoint: {problem}", path.display())]
     Checkpoint {
         path: std::path::PathBuf,
         problem: String,

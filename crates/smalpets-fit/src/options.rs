@@ -30,8 +30,10 @@ pub struct LearningRates {
     /// the views `smalpets views` renders).
     pub means: f32,
     pub means_final: f32,
-    /// SH DC coefficients; higher bands use `sh_dc / 20`.
+    /// SH DC coefficients.
     pub sh_dc: f32,
+    /// Higher SH bands learn at `sh_dc × sh_rest_factor` (3DGS: 1/20).
+    pub sh_rest_factor: f32,
     pub scales: f32,
     pub rotations: f32,
     pub opacity: f32,
@@ -54,6 +56,7 @@ impl Default for LearningRates {
             means: 1.6e-4,
             means_final: 1.6e-6,
             sh_dc: 2.5e-3,
+            sh_rest_factor: 0.05,
             scales: 5e-3,
             rotations: 1e-3,
             opacity: 2.5e-2,
@@ -134,6 +137,9 @@ pub struct FitOptions {
     pub sh_raise_every: usize,
     /// Training images are resized to this size (square datasets).
     pub image_size: u32,
+    /// An asset's views are rendered at this multiple of `image_size` and downsampled
+    /// to it, which anti-aliases the training images.
+    pub views_oversample: u32,
     /// Joints whose pose is held near the registration pose (θ_sub): front legs,
     /// back legs and mouth in SMAL order.
     pub pose_subset: Vec<usize>,
@@ -166,12 +172,198 @@ impl FitOptions {
             sh_degree,
             sh_raise_every: 1000,
             image_size,
+            views_oversample: 2,
             pose_subset: (7..=14).chain(17..=24).chain([32]).collect(),
             skinning_k: 10,
             lr: LearningRates::default(),
             weights: LossWeights::default(),
             seed: 0,
         }
+    }
+}
+
+/// One option outside the values a fit can run with: its dotted name (as `--option`
+/// and `report.json` spell it), its value and what is allowed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("option `{name}` = {value} is out of range ({allowed})")]
+pub struct OptionError {
+    pub name: String,
+    pub value: String,
+    pub allowed: String,
+}
+
+/// Collects range checks of named values, stopping at the first failure.
+struct Check(Result<(), OptionError>);
+
+impl Check {
+    fn test(&mut self, name: &str, value: impl std::fmt::Display, ok: bool, allowed: &str) {
+        if self.0.is_ok() && !ok {
+            self.0 = Err(OptionError {
+                name: name.to_string(),
+                value: value.to_string(),
+                allowed: allowed.to_string(),
+            });
+        }
+    }
+
+    /// A count within `lo..=hi`.
+    fn count(&mut self, name: &str, v: usize, lo: usize, hi: usize) {
+        self.test(name, v, (lo..=hi).contains(&v), &format!("{lo} to {hi}"));
+    }
+
+    /// A finite number ≥ 0 (a weight, rate or distance).
+    fn non_negative(&mut self, name: &str, v: f32) {
+        self.test(name, v, v.is_finite() && v >= 0.0, "a finite number ≥ 0");
+    }
+
+    /// A finite number > 0.
+    fn positive(&mut self, name: &str, v: f32) {
+        self.test(name, v, v.is_finite() && v > 0.0, "a finite number > 0");
+    }
+
+    /// A finite number within `lo..=hi`.
+    fn within(&mut self, name: &str, v: f32, lo: f32, hi: f32) {
+        self.test(
+            name,
+            v,
+            v.is_finite() && (lo..=hi).contains(&v),
+            &format!("{lo} to {hi}"),
+        );
+    }
+}
+
+/// Largest iteration count of any one schedule: a fit of more would run for weeks.
+const MAX_ITERS: usize = 10_000_000;
+
+impl FitOptions {
+    /// Checks every option against the values a fit can run with (after a preset and
+    /// `--option` overrides are merged); `joints` is the body model's joint count, which
+    /// [`FitOptions::pose_subset`] indexes.
+    pub fn validate(&self, joints: usize) -> Result<(), OptionError> {
+        let mut c = Check(Ok(()));
+        c.count("stage1_iters", self.stage1_iters, 0, MAX_ITERS);
+        c.count("stage2_iters", self.stage2_iters, 0, MAX_ITERS);
+        c.test(
+            "densify_until",
+            self.densify_until,
+            self.densify_until <= self.stage2_iters,
+            &format!("0 to stage2_iters = {}", self.stage2_iters),
+        );
+        c.count("densify_every", self.densify_every, 1, MAX_ITERS);
+        c.count(
+            "opacity_reset_every",
+            self.opacity_reset_every,
+            1,
+            MAX_ITERS,
+        );
+        c.count("gaussians_per_face", self.gaussians_per_face, 1, 64);
+        c.count("sh_degree", self.sh_degree, 0, 3);
+        c.count("sh_raise_every", self.sh_raise_every, 1, MAX_ITERS);
+        c.count("image_size", self.image_size as usize, 16, 4096);
+        c.count("views_oversample", self.views_oversample as usize, 1, 4);
+        c.count(
+            "views_oversample × image_size",
+            self.views_oversample.saturating_mul(self.image_size) as usize,
+            16,
+            8192,
+        );
+        c.count("skinning_k", self.skinning_k, 1, 64);
+        if let Some(&j) = self.pose_subset.iter().find(|&&j| j >= joints) {
+            c.test(
+                "pose_subset",
+                j,
+                false,
+                &format!("joint indices 0 to {} of the body model", joints.max(1) - 1),
+            );
+        }
+        let d = &self.densify;
+        c.positive("densify.grad_threshold", d.grad_threshold);
+        c.within(
+            "densify.percent_dense",
+            d.percent_dense,
+            f32::MIN_POSITIVE,
+            1.0,
+        );
+        c.within("densify.min_opacity", d.min_opacity, 0.0, 0.99);
+        c.positive("densify.max_scale", d.max_scale);
+        c.count("densify.max_count", d.max_count, 1, 100_000_000);
+        c.non_negative("densify.max_body_distance", d.max_body_distance);
+        c.within("densify.reset_opacity", d.reset_opacity, 1e-4, 1.0);
+        let lr = &self.lr;
+        for (name, v) in [
+            ("lr.means", lr.means),
+            ("lr.means_final", lr.means_final),
+            ("lr.sh_dc", lr.sh_dc),
+            ("lr.sh_rest_factor", lr.sh_rest_factor),
+            ("lr.scales", lr.scales),
+            ("lr.rotations", lr.rotations),
+            ("lr.opacity", lr.opacity),
+            ("lr.barycentric", lr.barycentric),
+            ("lr.shape", lr.shape),
+            ("lr.pose", lr.pose),
+            ("lr.pose_stage2_factor", lr.pose_stage2_factor),
+            ("lr.global", lr.global),
+            ("lr.offsets", lr.offsets),
+        ] {
+            c.non_negative(name, v);
+        }
+        let w = &self.weights;
+        c.within("weights.dssim", w.dssim, 0.0, 1.0);
+        for (name, v) in [
+            ("weights.edge", w.edge),
+            ("weights.laplacian", w.laplacian),
+            ("weights.offsets", w.offsets),
+            ("weights.pose_subset", w.pose_subset),
+            ("weights.opacity", w.opacity),
+            ("weights.dist", w.dist),
+            ("weights.scale", w.scale),
+            ("weights.mask", w.mask),
+            ("weights.body_mask", w.body_mask),
+        ] {
+            c.non_negative(name, v);
+        }
+        let r = &self.registration;
+        c.count("registration.refine_iters", r.refine_iters, 0, MAX_ITERS);
+        c.count(
+            "registration.orientations_per_start",
+            r.orientations_per_start,
+            1,
+            24,
+        );
+        c.count("registration.hull_grid", r.hull_grid, 8, 256);
+        c.count("registration.finalists", r.finalists, 1, 64);
+        let b = &r.body_fit;
+        c.count("registration.body_fit.size", b.size as usize, 16, 1024);
+        c.count(
+            "registration.body_fit.fine_size",
+            b.fine_size as usize,
+            16,
+            1024,
+        );
+        c.count(
+            "registration.body_fit.views_per_step",
+            b.views_per_step,
+            1,
+            256,
+        );
+        c.count("registration.body_fit.screen_views", b.screen_views, 1, 256);
+        for (name, v) in [
+            ("registration.body_fit.screen_iters", b.screen_iters),
+            ("registration.body_fit.pose_iters", b.pose_iters),
+            ("registration.body_fit.shape_iters", b.shape_iters),
+            ("registration.body_fit.offset_iters", b.offset_iters),
+        ] {
+            c.count(name, v, 0, MAX_ITERS);
+        }
+        for (name, v) in [
+            ("registration.body_fit.pose_pull", b.pose_pull),
+            ("registration.body_fit.shape_pull", b.shape_pull),
+            ("registration.body_fit.offset_laplacian", b.offset_laplacian),
+            ("registration.body_fit.offset_l2", b.offset_l2),
+        ] {
+            c.non_negative(name, v);
+        }
+        c.0
     }
 }
 
@@ -184,6 +376,50 @@ impl Default for FitOptions {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn presets_are_valid_and_out_of_range_options_are_named() {
+        for p in [Preset::Fast, Preset::Default, Preset::Paper] {
+            FitOptions::preset(p).validate(35).unwrap();
+        }
+        let bad = |f: &dyn Fn(&mut FitOptions)| {
+            let mut o = FitOptions::preset(Preset::Fast);
+            f(&mut o);
+            o.validate(35).unwrap_err().to_string()
+        };
+        assert_eq!(
+            bad(&|o| o.sh_degree = 4),
+            "option `sh_degree` = 4 is out of range (0 to 3)"
+        );
+        let e = bad(&|o| o.densify_until = o.stage2_iters + 1);
+        assert!(
+            e.contains("densify_until") && e.contains("stage2_iters = 150"),
+            "{e}"
+        );
+        assert!(bad(&|o| o.weights.dist = -1.0).contains("weights.dist"));
+        assert!(bad(&|o| o.lr.means = f32::NAN).contains("lr.means"));
+        assert!(bad(&|o| o.pose_subset.push(40)).contains("0 to 34"));
+        assert!(bad(&|o| o.registration.body_fit.size = 0).contains("body_fit.size"));
+    }
+
+    #[test]
+    fn every_number_the_fit_uses_is_a_named_option() {
+        // report.json's "options" is this serialisation; these once were constants.
+        let v = serde_json::to_value(FitOptions::default()).unwrap();
+        for path in [
+            "/registration/refine_iters",
+            "/registration/hull_half_extent",
+            "/registration/hull_agree",
+            "/registration/hull_min_voxels",
+            "/registration/refine_lr",
+            "/registration/refine_pose_pull",
+            "/lr/sh_rest_factor",
+            "/densify/reset_opacity",
+            "/views_oversample",
+        ] {
+            assert!(v.pointer(path).is_some(), "{path} is not in the options");
+        }
+    }
 
     #[test]
     fn paper_preset_matches_the_paper() {

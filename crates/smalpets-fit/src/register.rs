@@ -106,6 +106,22 @@ pub struct RegistrationOptions {
     pub orientations_per_start: usize,
     /// Voxels along the longest side of the visual hull's grid.
     pub hull_grid: usize,
+    /// Half the side of the hull's grid, in the dataset's units (`smalpets views`
+    /// normalises the asset into the unit sphere).
+    pub hull_half_extent: f32,
+    /// Fraction of the views seeing a voxel whose masks must cover it for the hull to
+    /// keep it (below 1, so one imperfect mask does not cut a leg off).
+    pub hull_agree: f32,
+    /// Fewest hull surface voxels that count as an animal; fewer means the masks are
+    /// (nearly) empty.
+    pub hull_min_voxels: usize,
+    /// Adam learning rates of the chamfer refinement: global orientation, translation,
+    /// scale, shape β, pose θ.
+    pub refine_lr: [f32; 5],
+    /// Weights of the refinement's pulls of β and θ towards their start (relative to
+    /// the hull's spread²): θ's keeps legs legs.
+    pub refine_shape_pull: f32,
+    pub refine_pose_pull: f32,
     /// Best-screened hypotheses (of different start poses) that get the full body fit.
     pub finalists: usize,
     /// The silhouette fit that screens hypotheses and then fits the winner's body.
@@ -118,6 +134,12 @@ impl Default for RegistrationOptions {
             refine_iters: 100,
             orientations_per_start: 2,
             hull_grid: 40,
+            hull_half_extent: 1.1,
+            hull_agree: 0.9,
+            hull_min_voxels: 20,
+            refine_lr: [5e-3, 5e-3, 5e-3, 2e-2, 1e-2],
+            refine_shape_pull: 1e-2,
+            refine_pose_pull: 5e-2,
             finalists: 3,
             body_fit: BodyFitOptions::default(),
         }
@@ -261,7 +283,7 @@ fn chamfer(
 /// The visual hull's surface of the training masks, with its search tree.
 fn target_hull(
     data: &TrainData,
-    grid: usize,
+    opts: &RegistrationOptions,
 ) -> Result<(Vec<Vec3>, kiddo::KdTree<f32, 3>), crate::FitError> {
     let views: Vec<Silhouette<'_>> = data
         .train
@@ -271,8 +293,13 @@ fn target_hull(
             alpha: &data.views[i].alpha,
         })
         .collect();
-    let hull = carve(&views, grid, 1.1, 0.9);
-    if hull.surface.len() < 20 {
+    let hull = carve(
+        &views,
+        opts.hull_grid,
+        opts.hull_half_extent,
+        opts.hull_agree,
+    );
+    if hull.surface.len() < opts.hull_min_voxels {
         return Err(crate::FitError::NoForeground);
     }
     let t = tree(&hull.surface);
@@ -287,8 +314,9 @@ pub fn register_known(
     model: &BodyModel,
     data: &TrainData,
     params: BodyParams,
+    opts: &RegistrationOptions,
 ) -> Result<Registration, crate::FitError> {
-    let (hull, hull_tree) = target_hull(data, RegistrationOptions::default().hull_grid)?;
+    let (hull, hull_tree) = target_hull(data, opts)?;
     let verts = Lbs::new().forward(model, &params)?.verts.clone();
     let c = chamfer(&to_points(&verts), &hull, &hull_tree, None);
     let rot = Mat3::from_quat(Quat::from_scaled_axis(Vec3::from(params.global_orient)));
@@ -360,7 +388,7 @@ pub fn register(
     seed: u64,
 ) -> Result<Registration, crate::FitError> {
     let clock = std::time::Instant::now();
-    let (hull, hull_tree) = target_hull(data, opts.hull_grid)?;
+    let (hull, hull_tree) = target_hull(data, opts)?;
     let (hc, hs) = centroid_and_spread(&hull);
 
     let mut base = BodyParams::zeros(model);
@@ -437,7 +465,7 @@ pub fn register(
             &starts[c.start].pose,
             (&hull, &hull_tree),
             hs,
-            opts.refine_iters,
+            opts,
         )?
         .unwrap_or(c.chamfer);
         let mut fitter = BodyFitter::new(model, c.params.clone(), family, hs, &opts.body_fit)?;
@@ -523,35 +551,36 @@ fn refine(
     pose0: &[f32],
     (hull, hull_tree): (&[Vec3], &kiddo::KdTree<f32, 3>),
     hull_spread: f32,
-    iters: usize,
+    opts: &RegistrationOptions,
 ) -> Result<Option<f32>, crate::FitError> {
+    let lr = opts.refine_lr;
     let mut adam = Adam::new(
         AdamConfig {
             eps: 1e-8,
             ..Default::default()
         },
         &[
-            (5e-3, 3),
-            (5e-3, 3),
-            (5e-3, 1),
-            (2e-2, params.betas.len()),
-            (1e-2, params.pose.len()),
+            (lr[0], 3),
+            (lr[1], 3),
+            (lr[2], 1),
+            (lr[3], params.betas.len()),
+            (lr[4], params.pose.len()),
         ],
     );
     let mut grads = ParamGrads::default();
     let beta0 = params.betas.clone();
     let scale2 = (hull_spread * hull_spread).max(1e-6);
     let mut last = None;
-    for _ in 0..iters {
+    for _ in 0..opts.refine_iters {
         let posed = to_points(&lbs.forward(model, params)?.verts);
         let mut v = vec![0.0f32; posed.len() * 3];
         last = Some(chamfer(&posed, hull, hull_tree, Some(&mut v)));
         lbs.backward(model, &v, None, &mut grads);
         for (g, (b, b0)) in grads.betas.iter_mut().zip(params.betas.iter().zip(&beta0)) {
-            *g += 1e-2 * scale2 * 2.0 * (b - b0);
+            *g += opts.refine_shape_pull * scale2 * 2.0 * (b - b0);
         }
         for (g, (th, th0)) in grads.pose.iter_mut().zip(params.pose.iter().zip(pose0)) {
-            *g += 5e-2 * scale2 * 2.0 * (th - th0);
+            *g += opts.refine_pose_pull * scale2 * 2.0 * (th - th0);
         }
         adam.step(
             &mut [

@@ -18,11 +18,11 @@ use crate::body::Body;
 use crate::body_fit::OutlineTerm;
 use crate::bound::{BoundGaussian, bound_backward, bound_forward};
 use crate::data::TrainData;
-use crate::mesh_distance::vertex;
 use crate::options::FitOptions;
 use crate::photo_step::PhotoStep;
 use crate::sh_bands;
 use crate::splat_reg::opacity_loss;
+use smalpets_smal::mesh_distance::vertex;
 
 /// Thickness of bound splats along the face normal (the paper's ε).
 const EPSILON: f32 = 1e-3;
@@ -173,7 +173,7 @@ pub fn bound_adam(cloud: &BoundCloud, opts: &FitOptions) -> Adam {
             (opts.lr.barycentric, cloud.logits.len()),
             (opts.lr.opacity, cloud.opacity_logits.len()),
             (opts.lr.sh_dc, cloud.sh_dc.len()),
-            (opts.lr.sh_dc / 20.0, cloud.sh_rest.len()),
+            (opts.lr.sh_dc * opts.lr.sh_rest_factor, cloud.sh_rest.len()),
         ],
     )
 }

@@ -22,11 +22,11 @@ use crate::body::Body;
 use crate::body_fit::OutlineTerm;
 use crate::data::TrainData;
 use crate::densify::{DensifyReport, DensifyStats, densify_and_prune, reset_opacity};
-use crate::mesh_distance::{MeshDistance, body_length};
 use crate::options::FitOptions;
 use crate::photo_step::PhotoStep;
 use crate::sh_bands;
 use crate::splat_reg::{opacity_entropy_loss, scale_loss};
+use smalpets_smal::mesh_distance::{MeshDistance, body_length};
 
 /// The body is updated (and L_dist evaluated) every this-many steps.
 pub const BODY_EVERY: usize = 10;
@@ -58,7 +58,7 @@ impl FreeCloud {
                 (lr.rotations, g.quats.len()),
                 (lr.opacity, g.opacity_logits.len()),
                 (lr.sh_dc, sh_dc.len()),
-                (lr.sh_dc / 20.0, sh_rest.len()),
+                (lr.sh_dc * lr.sh_rest_factor, sh_rest.len()),
             ],
         );
         let stats = DensifyStats::new(g.len());
@@ -218,7 +218,7 @@ pub fn step(
         log.densified = Some(cloud.densify(data.extent(), mesh, opts, rng));
     }
     if it < opts.densify_until && it > 0 && it.is_multiple_of(opts.opacity_reset_every.max(1)) {
-        reset_opacity(&mut cloud.g, 0.01);
+        reset_opacity(&mut cloud.g, opts.densify.reset_opacity);
     }
     Ok(log)
 }

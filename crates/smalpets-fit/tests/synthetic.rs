@@ -195,7 +195,7 @@ fn the_body_fit_pulls_a_misplaced_straight_legged_body_onto_the_outlines() {
     if let Some(f) = model.family("dog") {
         start.betas[..f.mean.len()].copy_from_slice(&f.mean);
     }
-    let size = smalpets_fit::mesh_distance::body_length(&truth_verts);
+    let size = smalpets_smal::mesh_distance::body_length(&truth_verts);
     start.scale = 1.15;
     start.transl = [0.1 * size, -0.05 * size, 0.0];
     let opts = RegistrationOptions::for_preset(Preset::Default).body_fit;

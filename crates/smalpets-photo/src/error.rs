@@ -48,9 +48,9 @@ pub enum PhotoError {
         source: smalpets_models::ModelError,
     },
     /// Posing the body model failed (a model/parameter mismatch).
-    #[error("the body fit to the photo failed: {0}")]
+    #[error("the body fit to the photo failed")]
     Body(#[from] smalpets_smal::SmalError),
     /// Rendering the body's silhouette failed.
-    #[error("rendering the fitted body failed: {0}")]
+    #[error("rendering the fitted body failed")]
     Render(#[from] smalpets_raster::RasterError),
 }

@@ -16,6 +16,7 @@ use smalpets_smal::Lbs;
 
 #[test]
 fn a_lying_dog_seen_from_the_front_has_its_feet_on_the_ground() {
+    smalpets_core::needs_shared!();
     let model = smalpets_smal::quadruped::builtin();
     let mask = image::open(shared(
         "testdata/masked/mask_oxford_great_pyrenees_lying.png",

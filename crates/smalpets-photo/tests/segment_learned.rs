@@ -17,6 +17,7 @@ use smalpets_photo::segment::foreground;
 
 #[test]
 fn learned_automatic_masks_match_the_human_masks() {
+    smalpets_core::needs_shared!();
     let Some(net) = SaliencyNet::installed(None).unwrap() else {
         assert!(
             !checkers_required(),

@@ -73,6 +73,7 @@ fn cases() -> Vec<Case> {
 
 #[test]
 fn automatic_masks_match_the_human_masks() {
+    smalpets_core::needs_shared!();
     let cases = cases();
     let mut scores: Vec<(&str, bool, f64)> = Vec::new(); // (group, with rect, IoU)
     for c in &cases {

@@ -43,6 +43,7 @@ fn agreement(a: &GrayImage, b: &GrayImage) -> f64 {
 
 #[test]
 fn a_real_alpha_channel_is_the_mask() {
+    smalpets_core::needs_shared!();
     for rel in [
         "testdata/images/dog_cartoon_cg__threestudio_dog1_rgba.png",
         "testdata/images/tiger_white_lying__rembg_animal-1.out_rgba.png",

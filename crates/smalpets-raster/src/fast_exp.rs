@@ -62,7 +62,10 @@ mod tests {
         assert!(worst < 3e-7, "worst relative error {worst}");
         assert_eq!(super::exp2(-1000.0), super::exp2(-126.0));
         assert!(super::exp2(-1000.0) > 0.0);
-        assert_eq!(super::exp2(0.0), 1.0000001);
+        assert!(
+            (super::exp2(0.0) - 1.0).abs() <= 2.0 * f32::EPSILON,
+            "2⁰ = 1"
+        );
     }
 
     #[test]

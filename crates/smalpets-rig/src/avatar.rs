@@ -14,6 +14,7 @@ use smalpets_core::tensors::{TensorError, TensorReader, TensorWriter};
 use smalpets_smal::{BodyModel, lbs::BodyParams};
 use smalpets_splat::Gaussians;
 
+use crate::motion::{POSTURES, Posture};
 use crate::skinning::FaceSkinning;
 
 /// The format name in the metadata header.
@@ -24,7 +25,7 @@ pub const VERSION: u32 = 1;
 /// Why an avatar file could not be used.
 #[derive(Debug, thiserror::Error)]
 pub enum AvatarError {
-    #[error("cannot read avatar file {path}: {source}")]
+    #[error("{}: cannot read the avatar file", path.display())]
     Read {
         path: std::path::PathBuf,
         source: std::io::Error,
@@ -121,6 +122,9 @@ pub struct Avatar {
     /// sitting body's root points up along its back). Files without it are read as +z,
     /// the SMAL world frame every asset and photo fit works in.
     pub up: [f32; 3],
+    /// The posture the body was fitted in (a name of [`POSTURES`]): clips keyed from
+    /// the standing body play relative to it. Files without it are read as `stand`.
+    pub posture: String,
     /// Free-form JSON describing how the avatar was made (options, source, report).
     pub provenance: String,
 }
@@ -141,6 +145,7 @@ impl Avatar {
             .meta("model_hash", &self.model.hash)
             .meta("sh_degree", g.sh_degree.to_string())
             .meta("provenance", &self.provenance)
+            .meta("posture", &self.posture)
             .f32("gaussians.means", &[n, 3], &g.means)
             .f32("gaussians.log_scales", &[n, 3], &g.log_scales)
             .f32("gaussians.quats", &[n, 4], &g.quats)
@@ -268,6 +273,18 @@ impl Avatar {
         } else {
             [0.0, 0.0, 1.0]
         };
+        let posture = r.meta_opt("posture").unwrap_or("stand");
+        if !POSTURES.contains(&posture) {
+            return Err(r
+                .field_error(
+                    "posture",
+                    format!(
+                        "is `{posture}`, not one of the postures {}",
+                        POSTURES.join(", ")
+                    ),
+                )
+                .into());
+        }
         Ok(Self {
             model: ModelId {
                 name: r.meta("model_name")?.to_string(),
@@ -279,8 +296,14 @@ impl Avatar {
             gaussians,
             skinning,
             up,
+            posture: posture.to_string(),
             provenance: r.meta_opt("provenance").unwrap_or("{}").to_string(),
         })
+    }
+
+    /// The avatar's posture on `model` (standing where the name is unknown).
+    pub fn posture_on(&self, model: &BodyModel) -> Posture {
+        Posture::named(model, &self.posture).unwrap_or_else(|| Posture::stand(model))
     }
 
     /// Checks that `model` is the body model this avatar was fitted on.
@@ -341,6 +364,7 @@ mod tests {
             gaussians: g,
             skinning,
             up: [0.0, 0.6, 0.8],
+            posture: "sit".into(),
             provenance: "{\"source\":\"test\"}".into(),
         }
     }

@@ -18,7 +18,7 @@ pub enum RigError {
         text: String,
         problem: String,
     },
-    #[error("cannot read {path}: {source}")]
+    #[error("{}: cannot read the file", path.display())]
     Read {
         path: PathBuf,
         source: std::io::Error,

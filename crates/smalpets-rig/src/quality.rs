@@ -10,8 +10,15 @@
 //! multiplied by. [`MAX_OFFSET`] and [`MAX_STRETCH`] bound the worst Gaussian of any
 //! frame, [`MAX_STRETCH_P99`] the 99th percentile: a few Gaussians on the most stretched
 //! faces (between a raised leg and the chest) may grow, the coat as a whole may not.
+//!
+//! Two measures of the body against the ground, as GaussianDog's viewer reports them
+//! (max paw-contact error, max floor penetration): a paw that is planted (its lowest
+//! point within 1% of the body length of the floor) should stay where it was set down
+//! ([`MAX_PAW_SLIDE`]), and no part of the body should sink below the floor
+//! ([`MAX_PENETRATION`]). The floor is the rest body's lowest point along the scene's
+//! up: where the fitted animal stood, sat or lay.
 
-use smalpets_fit::mesh_distance::{MeshDistance, body_length};
+use smalpets_smal::mesh_distance::{MeshDistance, body_length};
 
 use crate::drive::Driver;
 use crate::error::RigError;
@@ -37,6 +44,13 @@ pub const MAX_STRETCH: f32 = 3.5;
 /// (wag_tail) to 1.41 (lie_down, whose folded legs squeeze and stretch the haunches).
 pub const MAX_STRETCH_P99: f32 = 1.5;
 
+/// Largest allowed slide of a planted paw along the floor, in body lengths: 2% is
+/// about a paw's width on the built-in dog, where a glide starts to show.
+pub const MAX_PAW_SLIDE: f32 = 0.02;
+/// Largest allowed depth of the body below the floor, in body lengths: 1% sinks a
+/// paw's pad, not the paw.
+pub const MAX_PENETRATION: f32 = 0.01;
+
 /// The worst cases of one motion.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct MotionQuality {
@@ -52,16 +66,124 @@ pub struct MotionQuality {
     pub worst_stretch_frame: usize,
     /// 99th percentile of the scale factor over all Gaussians and frames.
     pub stretch_p99: f32,
+    /// Farthest a planted paw slides along the floor, body lengths.
+    pub paw_slide: f32,
+    /// Deepest the body goes below the floor, body lengths.
+    pub floor_penetration: f32,
 }
 
 impl MotionQuality {
-    /// Whether the motion stays within [`MAX_OFFSET`], [`MAX_STRETCH`] and
-    /// [`MAX_STRETCH_P99`].
+    /// Whether the skinning holds: the motion stays within [`MAX_OFFSET`],
+    /// [`MAX_STRETCH`] and [`MAX_STRETCH_P99`].
     pub fn passes(&self) -> bool {
         self.worst_offset <= MAX_OFFSET
             && self.worst_stretch <= MAX_STRETCH
             && self.stretch_p99 <= MAX_STRETCH_P99
     }
+
+    /// Whether the motion keeps to the ground: planted paws within [`MAX_PAW_SLIDE`],
+    /// the body within [`MAX_PENETRATION`] of the floor. Reported beside
+    /// [`MotionQuality::passes`], not in it: the library's motions are keyed joint
+    /// angles with hand-set root offsets, and on the built-in dog itself a walk glides
+    /// its planted paws by 0.14 body lengths and `sit` sinks the haunches 0.10 below the
+    /// floor; grounding the motions (foot locking, a floor clamp) is the fix.
+    pub fn grounded(&self) -> bool {
+        self.paw_slide <= MAX_PAW_SLIDE && self.floor_penetration <= MAX_PENETRATION
+    }
+}
+
+/// Where the paws and the floor are, found once per avatar: the vertices each paw
+/// joint dominates (by skinning weight), the scene's up, the rest body's lowest height
+/// (the floor the asset stood on) and the body length.
+struct Ground {
+    paws: Vec<Vec<usize>>,
+    up: Vec3,
+    floor: f32,
+    body: f32,
+}
+
+/// Joints whose vertices are the paws, in SMAL's names.
+const PAW_JOINTS: [&str; 4] = ["LFoot", "RFoot", "LFootBack", "RFootBack"];
+
+/// A paw counts as planted while its lowest point is within this many body lengths of
+/// the floor.
+const PLANTED: f32 = 0.01;
+
+impl Ground {
+    fn new(model: &BodyModel, rest_verts: &[f32], up: Vec3) -> Self {
+        let heights = rest_verts
+            .chunks_exact(3)
+            .map(|v| Vec3::from_slice(v).dot(up));
+        let floor = heights.fold(f32::MAX, f32::min);
+        let paw_of: Vec<Option<usize>> = PAW_JOINTS.iter().map(|n| model.joint_index(n)).collect();
+        let mut paws = vec![Vec::new(); PAW_JOINTS.len()];
+        for v in 0..model.weights.rows() {
+            let dominant = model
+                .weights
+                .row(v)
+                .fold(
+                    (usize::MAX, 0.0),
+                    |b, (j, w)| if w > b.1 { (j, w) } else { b },
+                )
+                .0;
+            if let Some(p) = paw_of.iter().position(|&j| j == Some(dominant)) {
+                paws[p].push(v);
+            }
+        }
+        paws.retain(|p| !p.is_empty());
+        Self {
+            paws,
+            up,
+            floor,
+            body: body_length(rest_verts),
+        }
+    }
+
+    /// Per paw in one posed mesh: its lowest height above the floor (body lengths) and
+    /// its centre on the floor plane.
+    fn paws(&self, verts: &[f32]) -> Vec<(f32, Vec3)> {
+        let at = |v: usize| Vec3::from_slice(&verts[3 * v..3 * v + 3]);
+        self.paws
+            .iter()
+            .map(|p| {
+                let low = p
+                    .iter()
+                    .map(|&v| at(v).dot(self.up))
+                    .fold(f32::MAX, f32::min);
+                let c = p.iter().map(|&v| at(v)).sum::<Vec3>() / p.len() as f32;
+                ((low - self.floor) / self.body, c - c.dot(self.up) * self.up)
+            })
+            .collect()
+    }
+
+    /// How far the lowest point of `verts` is below the floor, body lengths (≥ 0).
+    fn penetration(&self, verts: &[f32]) -> f32 {
+        let low = verts
+            .chunks_exact(3)
+            .map(|v| Vec3::from_slice(v).dot(self.up))
+            .fold(f32::MAX, f32::min);
+        ((self.floor - low) / self.body).max(0.0)
+    }
+}
+
+/// Paw sliding over a sequence of posed meshes: for each paw, over each run of frames
+/// in which it is planted, the farthest its centre moves along the floor from where
+/// it was set down, in body lengths; the worst of all.
+fn paw_slide(ground: &Ground, frames: &[Vec<(f32, Vec3)>]) -> f32 {
+    let mut worst = 0.0f32;
+    for p in 0..ground.paws.len() {
+        let mut down: Option<Vec3> = None;
+        for f in frames {
+            let (h, c) = f[p];
+            if h <= PLANTED {
+                let at = *down.get_or_insert(c);
+                worst = worst.max(c.distance(at) / ground.body);
+            } else {
+                down = None;
+            }
+        }
+    }
+    worst
 }
 
 /// How the baked skinning binds the avatar's Gaussians to the body's parts.
@@ -134,6 +256,29 @@ pub const CHECK_FPS: f32 = 24.0;
 const CHECK_FRAMES: usize = 48;
 const CHECK_GAUSSIANS: usize = 4000;
 
+/// The library check as JSON (`report.json`'s `animation_check`, `motions --check
+/// --json`): how many motions pass (and keep to the ground), each motion's worst cases
+/// and verdicts, the bounds.
+pub fn check_report(check: &[MotionQuality]) -> serde_json::Value {
+    serde_json::json!({
+        "passed": check.iter().filter(|q| q.passes()).count(),
+        "grounded": check.iter().filter(|q| q.grounded()).count(),
+        "motions": check.iter().map(|q| {
+            let mut v = serde_json::json!(q);
+            v["passes"] = serde_json::json!(q.passes());
+            v["grounded"] = serde_json::json!(q.grounded());
+            v
+        }).collect::<Vec<_>>(),
+        "bounds": {
+            "worst_offset": MAX_OFFSET,
+            "worst_stretch": MAX_STRETCH,
+            "stretch_p99": MAX_STRETCH_P99,
+            "paw_slide": MAX_PAW_SLIDE,
+            "floor_penetration": MAX_PENETRATION,
+        },
+    })
+}
+
 /// Every motion of the library, measured on the driver's avatar.
 pub fn check_library(driver: &mut Driver<'_>) -> Result<Vec<MotionQuality>, RigError> {
     crate::motion::library()
@@ -156,7 +301,12 @@ pub fn measure(
     let base = avatar.params.clone();
     let faces = avatar.faces.clone();
     let rest = avatar.gaussians.clone();
-    let all = motion.frames(driver.model(), &base, fps);
+    let all = motion.frames(
+        driver.model(),
+        &base,
+        &avatar.posture_on(driver.model()),
+        fps,
+    );
     let step = all.len().div_ceil(max_frames.max(1)).max(1);
     let stride = rest.len().div_ceil(max_gaussians.max(1)).max(1);
     let sample: Vec<usize> = (0..rest.len()).step_by(stride).collect();
@@ -177,7 +327,11 @@ pub fn measure(
         worst_stretch: 1.0,
         worst_stretch_frame: 0,
         stretch_p99: 1.0,
+        paw_slide: 0.0,
+        floor_penetration: 0.0,
     };
+    let ground = Ground::new(driver.model(), &avatar.rest_verts, Vec3::from(avatar.up));
+    let mut paws = Vec::new();
     let mut offsets = Vec::new();
     let mut stretches = Vec::new();
     for (f, params) in all.iter().enumerate().step_by(step) {
@@ -191,6 +345,8 @@ pub fn measure(
             stretches.push(s);
         }
         let g = g.clone();
+        paws.push(ground.paws(driver.verts()));
+        q.floor_penetration = q.floor_penetration.max(ground.penetration(driver.verts()));
         let mesh = MeshDistance::new(driver.verts(), &faces);
         for (k, &i) in sample.iter().enumerate() {
             let p = point(&g, i);
@@ -207,6 +363,7 @@ pub fn measure(
         }
         q.frames += 1;
     }
+    q.paw_slide = paw_slide(&ground, &paws);
     q.offset_p99 = p99(&mut offsets, 0.0);
     q.stretch_p99 = p99(&mut stretches, 1.0);
     Ok(q)

@@ -362,7 +362,10 @@ fn read_mesh(path: &Path, verts: usize, faces: &[[u32; 3]]) -> Result<Vec<f32>, 
     Ok(v)
 }
 
-/// Vertices in file order and fan-triangulated faces of an OBJ (only `v` and `f` read).
+/// Vertices in file order and fan-triangulated faces of an OBJ (only `v` and `f` read;
+/// negative indices count back from the last vertex so far). Not `tobj`, which the
+/// asset importer uses: it renumbers vertices in the order faces first use them and
+/// drops vertices no face uses, and a sequence frame must keep the body's vertex order.
 fn read_obj(path: &Path) -> Result<(Vec<f32>, Vec<[u32; 3]>), RigError> {
     let text = std::fs::read_to_string(path).map_err(|source| RigError::Read {
         path: path.to_path_buf(),
@@ -383,13 +386,18 @@ fn read_obj(path: &Path) -> Result<(Vec<f32>, Vec<[u32; 3]>), RigError> {
                 }
             }
             Some("f") => {
+                let seen = (v.len() / 3) as i64;
                 let idx: Vec<u32> = it
                     .map(|c| {
                         c.split('/')
                             .next()
-                            .and_then(|i| i.parse::<u32>().ok())
-                            .filter(|&i| i > 0)
-                            .map(|i| i - 1)
+                            .and_then(|i| i.parse::<i64>().ok())
+                            .and_then(|i| match i {
+                                1.. => Some(i - 1),
+                                ..0 => Some(seen + i).filter(|&k| k >= 0),
+                                0 => None,
+                            })
+                            .and_then(|i| u32::try_from(i).ok())
                             .ok_or_else(bad)
                     })
                     .collect::<Result<_, _>>()?;
@@ -407,37 +415,34 @@ fn read_obj(path: &Path) -> Result<(Vec<f32>, Vec<[u32; 3]>), RigError> {
 fn read_ply(path: &Path) -> Result<(Vec<f32>, Vec<[u32; 3]>), RigError> {
     let ply = smalpets_splat::ply::Ply::read(path)
         .map_err(|e| RigError::bad_file(path, crate::pose::oneline(&e)))?;
-    let vert = ply
-        .element("vertex")
-        .ok_or_else(|| RigError::bad_file(path, "it has no vertex element"))?;
-    let coord = |n: &str| {
-        vert.f32(n)
-            .ok_or_else(|| RigError::bad_file(path, format!("its vertices have no {n}")))
-    };
-    let (x, y, z) = (coord("x")?, coord("y")?, coord("z")?);
-    let v = (0..vert.len()).flat_map(|i| [x[i], y[i], z[i]]).collect();
-    let mut f = Vec::new();
-    if let Some(face) = ply.element("face")
-        && let Some(list) = face
-            .list("vertex_indices")
-            .or_else(|| face.list("vertex_index"))
-    {
-        let idx = list
-            .values_u32()
-            .ok_or_else(|| RigError::bad_file(path, "a face index is not a vertex number"))?;
-        for w in list.offsets.windows(2) {
-            let p = &idx[w[0]..w[1]];
-            for k in 1..p.len().saturating_sub(1) {
-                f.push([p[0], p[k], p[k + 1]]);
-            }
-        }
-    }
-    Ok((v, f))
+    let mesh = ply
+        .triangle_mesh()
+        .map_err(|problem| RigError::bad_file(path, problem))?;
+    Ok((mesh.positions.concat(), mesh.triangles))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn obj_faces_with_negative_indices_and_polygons_read_like_positive_ones() {
+        let dir = tempfile::tempdir().unwrap();
+        let verts = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n";
+        let write = |name: &str, faces: &str| {
+            let p = dir.path().join(name);
+            std::fs::write(&p, format!("{verts}{faces}")).unwrap();
+            read_obj(&p).unwrap()
+        };
+        let positive = write("a.obj", "f 1/1 2/2 3/3 4/4\n");
+        let negative = write("b.obj", "f -4 -3//1 -2 -1\n");
+        assert_eq!(positive, negative);
+        assert_eq!(positive.1, [[0, 1, 2], [0, 2, 3]]);
+        assert_eq!(positive.0.len(), 12);
+        let p = dir.path().join("c.obj");
+        std::fs::write(&p, format!("{verts}f -5 1 2\n")).unwrap();
+        assert!(read_obj(&p).unwrap_err().to_string().contains("line 5"));
+    }
     use npyz::WriterBuilder;
 
     #[test]

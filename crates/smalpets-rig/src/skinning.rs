@@ -21,7 +21,7 @@
 
 use glam::{Mat3, Quat, Vec3};
 use rayon::prelude::*;
-use smalpets_fit::mesh_distance::MeshDistance;
+use smalpets_smal::mesh_distance::MeshDistance;
 use smalpets_splat::Gaussians;
 
 /// Number of faces each Gaussian follows in the paper.

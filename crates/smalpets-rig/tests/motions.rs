@@ -3,7 +3,7 @@
 //! sequence of the LBS meshes drives the Gaussians exactly as the parameters do.
 
 use smalpets_rig::drive::{Driver, surface_avatar};
-use smalpets_rig::motion::{self, library};
+use smalpets_rig::motion::{self, Posture, library};
 use smalpets_rig::quality::{MAX_OFFSET, MAX_STRETCH, MAX_STRETCH_P99, measure};
 use smalpets_rig::sequence::MeshSequence;
 use smalpets_smal::{BodyParams, Lbs, quadruped};
@@ -41,7 +41,7 @@ fn every_library_motion_plays_finite_loops_smoothly_and_passes_the_guard() {
     for mo in &lib {
         assert!(!mo.description().is_empty(), "{}", mo.name());
         let fps = 24.0;
-        let frames = mo.frames(m, &base, fps);
+        let frames = mo.frames(m, &base, &Posture::stand(m), fps);
         assert_eq!(frames.len(), mo.frame_count(fps));
         for (i, f) in frames.iter().enumerate() {
             f.check(m)
@@ -97,7 +97,7 @@ fn motions_move_along_the_avatars_own_axes() {
     let m = quadruped::builtin();
     let base = dog();
     let walk = motion::resolve("walk").unwrap();
-    let frames = walk.frames(m, &base, 24.0);
+    let frames = walk.frames(m, &base, &Posture::stand(m), 24.0);
     let d =
         glam::Vec3::from_array(frames.last().unwrap().transl) - glam::Vec3::from_array(base.transl);
     let fwd =
@@ -113,7 +113,9 @@ fn mesh_sequence_of_the_lbs_meshes_drives_like_the_parameters() {
     let m = quadruped::builtin();
     let base = dog();
     let avatar = surface_avatar(m, &base, 800, 3).unwrap();
-    let frames = motion::resolve("trot").unwrap().frames_n(m, &base, 12.0, 4);
+    let frames = motion::resolve("trot")
+        .unwrap()
+        .frames_n(m, &base, &Posture::stand(m), 12.0, 4);
     let dir = tempfile::tempdir().unwrap();
     let mut lbs = Lbs::new();
     for (i, f) in frames.iter().enumerate() {
@@ -186,4 +188,88 @@ fn unknown_motions_and_bad_motion_files_say_why() {
     std::fs::write(&ok, "loop = true\nduration = 1\n[[key]]\ntime = 0\n[[key]]\ntime = 0.5\npose = { head = [0, 20, 0] }\n").unwrap();
     let mo = motion::resolve(ok.to_str().unwrap()).unwrap();
     assert_eq!((mo.name(), mo.frame_count(10.0)), ("nod", 10));
+}
+
+/// Rotation angle (radians) between joint `j` of two poses.
+fn joint_angle(a: &BodyParams, b: &BodyParams, j: usize) -> f32 {
+    let q = |p: &BodyParams| {
+        glam::Quat::from_scaled_axis(glam::Vec3::from_slice(&p.pose[3 * j..3 * j + 3]))
+    };
+    q(a).angle_between(q(b))
+}
+
+#[test]
+fn clips_keyed_from_standing_play_from_the_avatars_posture() {
+    let m = quadruped::builtin();
+    let sit = Posture::named(m, "sit").unwrap();
+    let sitting = BodyParams {
+        pose: sit.pose(),
+        ..dog()
+    };
+    let knee = m.joint_index("LLegBack2").unwrap();
+    let paw = m.joint_index("LLeg1").unwrap();
+    let play = |name: &str, posture: &Posture| {
+        motion::named(name)
+            .unwrap()
+            .frames(m, &sitting, posture, 24.0)
+    };
+    // A sitting avatar's `sit` holds its body still (only the head nods, by the 4° the
+    // clip's keys differ in); taken as standing, it would sit twice.
+    let head = m.joint_index("Head").unwrap();
+    for f in play("sit", &sit) {
+        for j in (0..m.num_joints()).filter(|&j| j != head) {
+            assert!(joint_angle(&f, &sitting, j) < 1e-3, "sit moved joint {j}");
+        }
+        let moved = glam::Vec3::from(f.transl) - glam::Vec3::from(sitting.transl);
+        assert!(moved.length() < 1e-5, "sit moved the root by {moved}");
+    }
+    let twice = play("sit", &Posture::stand(m));
+    assert!(joint_angle(twice.last().unwrap(), &sitting, knee) > 1.0);
+    // `give_paw` on a sitting avatar lifts the paw and leaves the hind legs folded.
+    let paw_up = play("give_paw", &sit);
+    let lifted = paw_up
+        .iter()
+        .map(|f| joint_angle(f, &sitting, paw))
+        .fold(0.0, f32::max);
+    assert!(lifted > 1.0, "the paw rose {lifted} rad");
+    assert!(paw_up.iter().all(|f| joint_angle(f, &sitting, knee) < 1e-3));
+    // `lie_down` from sitting ends in the lying posture, wherever it started.
+    let lie = Posture::named(m, "lie_down").unwrap().pose();
+    let end = play("lie_down", &sit).pop().unwrap();
+    let lying = BodyParams { pose: lie, ..dog() };
+    for j in 0..m.num_joints() {
+        assert!(joint_angle(&end, &lying, j) < 1e-3, "joint {j}");
+    }
+}
+
+#[test]
+fn paw_slide_and_floor_penetration_measure_a_known_glide_and_drop() {
+    let m = quadruped::builtin();
+    let base = dog();
+    let avatar = surface_avatar(m, &base, 1500, 3).unwrap();
+    let mut driver = Driver::new(m, &avatar).unwrap();
+    // The whole body glides forward by 0.05 and sinks by 0.03 (root offsets, in the
+    // skeleton's lengths): every planted paw slides by the glide, the body sinks by the
+    // drop, so the two measures stand in the ratio 5 : 3 whatever the units.
+    let text = "duration = 1.0\n[[key]]\ntime = 0.0\n[[key]]\ntime = 1.0\nease = \"linear\"\nroot = [0.05, 0, -0.03]\n";
+    let glide =
+        motion::Motion::from_toml("glide", text, std::path::Path::new("glide.toml")).unwrap();
+    let q = measure(&mut driver, &glide, 24.0, 48, 500).unwrap();
+    assert!(q.paw_slide > 0.01, "{q:?}");
+    let ratio = q.paw_slide / q.floor_penetration;
+    assert!(
+        (ratio - 5.0 / 3.0).abs() < 0.02,
+        "slide / depth = {ratio}: {q:?}"
+    );
+    assert!(!q.grounded() && q.passes(), "{q:?}");
+    // Nodding the head moves no paw and lowers nothing.
+    let q = measure(
+        &mut driver,
+        &motion::named("head_tilt").unwrap(),
+        24.0,
+        48,
+        500,
+    )
+    .unwrap();
+    assert_eq!((q.paw_slide, q.floor_penetration), (0.0, 0.0), "{q:?}");
 }

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum SmalError {
     /// The file could not be opened or read.
-    #[error("cannot read the body model {path}: {source}")]
+    #[error("{}: cannot read the body model", path.display())]
     Read {
         path: PathBuf,
         #[source]
@@ -16,7 +16,7 @@ pub enum SmalError {
     },
 
     /// The file is not a readable smalpets model file (corrupt, truncated, wrong kind).
-    #[error("{path} is not a valid smalpets model file: {reason}")]
+    #[error("{}: not a valid smalpets model file: {reason}", path.display())]
     Format { path: PathBuf, reason: String },
 
     /// The model's arrays disagree with each other or hold invalid numbers.

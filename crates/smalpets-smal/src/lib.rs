@@ -9,6 +9,7 @@ pub mod error;
 pub mod format;
 pub mod lbs;
 pub mod losses;
+pub mod mesh_distance;
 pub mod model;
 pub mod pickle;
 pub mod priors;

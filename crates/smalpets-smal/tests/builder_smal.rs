@@ -35,6 +35,7 @@ fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
 
 #[test]
 fn smal_build_reproduces_template_families_and_bends_locally_and_symmetrically() {
+    smalpets_core::needs_shared!();
     let (model, report, input) = build();
     let nv = model.num_verts();
     let nj = model.num_joints();

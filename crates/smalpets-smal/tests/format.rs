@@ -161,7 +161,7 @@ fn corrupt_and_foreign_files_are_refused_clearly() {
     let e = model_from_bytes(&w.to_bytes(), p).unwrap_err().to_string();
     assert_eq!(
         e,
-        "x.safetensors is not a valid smalpets model file: its metadata `format` is Some(\"smalpets-avatar\"), expected \"smalpets-body-model\""
+        "x.safetensors: not a valid smalpets model file: its metadata `format` is Some(\"smalpets-avatar\"), expected \"smalpets-body-model\""
     );
 
     let e = read_model(Path::new("/nonexistent/m.safetensors"))

@@ -98,6 +98,7 @@ fn check_model(m: &BodyModel) {
 
 #[test]
 fn both_pickles_reproduce_expected_npz_bit_exactly() {
+    smalpets_core::needs_shared!();
     for file in ["smal_layout_py2.pkl", "smal_layout_py3.pkl"] {
         let a = pickle::read_smal_arrays(&fixture(file)).unwrap();
         assert_array(&a.v_template, "v_template");
@@ -120,6 +121,7 @@ fn both_pickles_reproduce_expected_npz_bit_exactly() {
 
 #[test]
 fn both_pickles_load_as_the_same_body_model() {
+    smalpets_core::needs_shared!();
     let py2 = pickle::load_smal_pickle(&fixture("smal_layout_py2.pkl")).unwrap();
     let mut py3 = pickle::load_smal_pickle(&fixture("smal_layout_py3.pkl")).unwrap();
     assert_eq!(py2.name, "smal_layout_py2");
@@ -143,6 +145,7 @@ fn replace(haystack: &[u8], from: &[u8], to: &[u8]) -> Vec<u8> {
 
 #[test]
 fn a_missing_key_is_named() {
+    smalpets_core::needs_shared!();
     for file in ["smal_layout_py2.pkl", "smal_layout_py3.pkl"] {
         // Same length, so no offsets move: the dict now has `posedirz` and no `posedirs`.
         let b = replace(&bytes(file), b"posedirs", b"posedirz");
@@ -168,6 +171,7 @@ fn a_missing_key_is_named() {
 
 #[test]
 fn an_unexpected_global_is_refused() {
+    smalpets_core::needs_shared!();
     for file in ["smal_layout_py2.pkl", "smal_layout_py3.pkl"] {
         let b = replace(&bytes(file), b"chumpy.ch\nCh\n", b"os\nsystem\n");
         let e = pickle::smal_pickle_from_bytes(&b, Path::new("m.pkl")).unwrap_err();
@@ -188,6 +192,7 @@ fn an_unexpected_global_is_refused() {
 
 #[test]
 fn a_pickle_of_something_else_is_not_a_model() {
+    smalpets_core::needs_shared!();
     let e = pickle::smal_arrays_from_bytes(b"\x80\x02]q\x00.", Path::new("l.pkl")).unwrap_err();
     assert_eq!(
         e.to_string(),
@@ -208,6 +213,7 @@ fn a_pickle_of_something_else_is_not_a_model() {
 
 #[test]
 fn every_truncation_is_an_error() {
+    smalpets_core::needs_shared!();
     for file in ["smal_layout_py2.pkl", "smal_layout_py3.pkl"] {
         let b = bytes(file);
         let cuts = (0..600)
@@ -226,6 +232,7 @@ fn every_truncation_is_an_error() {
 
 #[test]
 fn flipped_bytes_never_panic() {
+    smalpets_core::needs_shared!();
     let b = bytes("smal_layout_py2.pkl");
     // The first 158 bytes are opcodes and headers (the first array's data starts there).
     let head = 158;
@@ -277,21 +284,29 @@ for p in range(6):
 #[test]
 fn every_protocol_python_writes_loads_the_same() {
     let dir = tempfile::tempdir().unwrap();
-    let run = std::process::Command::new("python3")
+    // Whether python3 with numpy is here is asked on its own, so that a failure of the
+    // script itself (a bug in this test) fails the test instead of skipping it.
+    let probe = std::process::Command::new("python3")
+        .args(["-c", "import numpy, pickle"])
+        .output();
+    if !probe.is_ok_and(|o| o.status.success()) {
+        assert!(
+            !smalpets_core::testdata::checkers_required(),
+            "python3 with numpy is required"
+        );
+        eprintln!("skipped: python3 with numpy is not available");
+        return;
+    }
+    let out = std::process::Command::new("python3")
         .args(["-c", WRITE_PROTOCOLS])
         .arg(dir.path())
-        .output();
-    match run {
-        Ok(out) if out.status.success() => {}
-        other => {
-            assert!(
-                !smalpets_core::testdata::checkers_required(),
-                "python3 with numpy is required: {other:?}"
-            );
-            eprintln!("skipped: python3 with numpy is not available");
-            return;
-        }
-    }
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "the pickle-writing script failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let want_v: Vec<f32> = (0..12).map(|i| i as f32 * 0.5).collect();
     // shapedirs V×3×K = (i*0.01) at flat index (v*3+c)*2+k, ours is k-major.
     let want_sd: Vec<f32> = (0..24)

@@ -8,6 +8,7 @@ use smalpets_smal::priors::read_pose_prior;
 
 #[test]
 fn shared_pose_priors_load_and_evaluate() {
+    smalpets_core::needs_shared!();
     for (file, dims) in [
         ("pose_prior_walking_toy_symmetric_35parts.npz", 105),
         ("pose_prior_unity_35parts.npz", 105),
@@ -42,6 +43,7 @@ fn shared_pose_priors_load_and_evaluate() {
 
 #[test]
 fn a_missing_array_is_named() {
+    smalpets_core::needs_shared!();
     let e = read_pose_prior(&shared("data/smal/barc_mean_dog_bone_lengths.npz"))
         .unwrap_err()
         .to_string();
@@ -55,6 +57,7 @@ fn a_missing_array_is_named() {
 /// must still be usable (with a small ridge) and vanish at each family mean.
 #[test]
 fn shared_family_covariances_give_usable_shape_priors() {
+    smalpets_core::needs_shared!();
     let path = shared("data/smal/smal_shape_prior_00781_4_all.npz");
     let mut npz = npyz::npz::NpzArchive::open(&path).unwrap();
     let mut read = |name: &str| -> Vec<f32> {

@@ -117,6 +117,7 @@ fn reads_ascii_big_endian_reordered_and_extra_properties() {
 
 #[test]
 fn reads_the_dreamgaussian_output() {
+    smalpets_core::needs_shared!();
     let path =
         smalpets_core::testdata::shared("testdata/generated/dreamgaussian_catstatue_3dgs.ply");
     let g = read_ply(&path).unwrap();
@@ -150,7 +151,7 @@ fn reads_the_dreamgaussian_output() {
 fn error_of(bytes: &[u8]) -> String {
     let e = read_ply_bytes(bytes, Path::new("/data/bad.ply")).unwrap_err();
     let s = e.to_string();
-    assert!(s.ends_with("/data/bad.ply"), "{s}");
+    assert!(s.starts_with("/data/bad.ply: "), "{s}");
     s
 }
 

@@ -123,10 +123,12 @@ pub fn encode_png(img: &RgbaImage, path: &Path) -> Result<Vec<u8>, ViewsError> {
     Ok(out)
 }
 
-fn write_file(path: &Path, bytes: &[u8]) -> Result<(), ViewsError> {
-    std::fs::write(path, bytes).map_err(|source| {
+/// Writes `name` (relative to the dataset) into the staging folder `root`; an error
+/// names it where it was to go, `dir`, not the hidden staging folder.
+fn write_file(root: &Path, dir: &Path, name: &str, bytes: &[u8]) -> Result<(), ViewsError> {
+    std::fs::write(root.join(name), bytes).map_err(|source| {
         ViewsError::Write(smalpets_core::atomic::WriteError::Io {
-            path: path.to_path_buf(),
+            path: dir.join(name),
             source,
         })
     })
@@ -161,8 +163,8 @@ pub fn write_dataset(
     let cams = spec.views.cameras();
     cams.par_iter().enumerate().try_for_each(|(i, cam)| {
         let img = render_view(&content, cam, &spec.render, &asset.path)?;
-        let path = root.join(image_name(i));
-        write_file(&path, &encode_png(&img, &dir.join(image_name(i)))?)?;
+        let name = image_name(i);
+        write_file(&root, dir, &name, &encode_png(&img, &dir.join(&name))?)?;
         on_view();
         Ok::<(), ViewsError>(())
     })?;
@@ -219,7 +221,7 @@ pub fn write_dataset(
     ];
     for (name, v) in files {
         let text = serde_json::to_string_pretty(&v).expect("JSON values serialise");
-        write_file(&root.join(name), text.as_bytes())?;
+        write_file(&root, dir, name, text.as_bytes())?;
     }
     Ok(staged.commit()?)
 }

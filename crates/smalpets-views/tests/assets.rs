@@ -125,6 +125,7 @@ fn path(rel: &str) -> PathBuf {
 
 #[test]
 fn every_asset_imports_with_its_counts_and_up_axis() {
+    smalpets_core::needs_shared!();
     for e in ASSETS {
         let a = load_asset(path(e.file), &ImportOptions::default()).unwrap();
         let s = &a.stats;
@@ -156,6 +157,7 @@ fn every_asset_imports_with_its_counts_and_up_axis() {
 
 #[test]
 fn known_details_of_the_game_meshes() {
+    smalpets_core::needs_shared!();
     let fox = load_asset(path("meshes/Fox.glb"), &ImportOptions::default()).unwrap();
     assert_eq!(fox.stats.skins[0].joints, 24);
     let names: Vec<&str> = fox
@@ -187,6 +189,7 @@ fn known_details_of_the_game_meshes() {
 
 #[test]
 fn the_black_factor_horse_shows_its_vertex_colours() {
+    smalpets_core::needs_shared!();
     let a = load_asset(path("meshes/threejs_Horse.glb"), &ImportOptions::default()).unwrap();
     let AssetContent::Mesh(m) = &a.content else {
         panic!("a mesh")
@@ -211,6 +214,7 @@ fn the_black_factor_horse_shows_its_vertex_colours() {
 
 #[test]
 fn an_animation_frame_moves_the_skinned_fox() {
+    smalpets_core::needs_shared!();
     let rest = load_asset(path("meshes/Fox.glb"), &ImportOptions::default()).unwrap();
     let opts = ImportOptions {
         frame: Some(10),
@@ -250,6 +254,7 @@ fn an_animation_frame_moves_the_skinned_fox() {
 
 #[test]
 fn every_view_of_every_asset_sees_the_animal() {
+    smalpets_core::needs_shared!();
     let tmp = tempfile::tempdir().unwrap();
     for (k, e) in ASSETS.iter().enumerate() {
         let a = load_asset(path(e.file), &ImportOptions::default()).unwrap();

@@ -83,6 +83,7 @@ fn missing_unreadable_and_unsupported_files() {
 
 #[test]
 fn corrupt_files_of_every_format() {
+    smalpets_core::needs_shared!();
     let tmp = tempfile::tempdir().unwrap();
     for name in ["bad.glb", "bad.gltf", "bad.ply"] {
         let p = tmp.path().join(name);

@@ -10,6 +10,7 @@ use smalpets_views::{
 
 #[test]
 fn round_trip_of_a_fox_dataset() {
+    smalpets_core::needs_shared!();
     let fox = load_asset(
         smalpets_core::testdata::shared("testdata/meshes/Fox.glb"),
         &ImportOptions::default(),

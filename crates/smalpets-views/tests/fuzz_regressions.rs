@@ -133,9 +133,9 @@ fn obj_face_indices_out_of_range_are_refused() {
         "f 1 2 99999999999999999",
     ] {
         std::fs::write(&p, format!("{head}{face}\n")).unwrap();
-        let e = smalpets_views::load_asset(&p, &Default::default())
-            .unwrap_err()
-            .to_string();
+        let e = smalpets_views::load_asset(&p, &Default::default()).unwrap_err();
+        // What failed, then its cause, as the command line prints the chain.
+        let e = format!("{e}: {}", std::error::Error::source(&e).unwrap());
         assert!(
             e.contains("a.obj") && e.contains("out of bounds"),
             "{face}: {e}"

@@ -15,6 +15,11 @@ use clap::{Parser, Subcommand};
 #[derive(Debug, Parser)]
 #[command(name = "smalpets", version, about, long_about, max_term_width = 100)]
 pub struct Cli {
+    /// Worker threads for every command that computes (fits, renders, exports): a shared
+    /// machine, a batch runner or a server gives each job its share. Default: one per
+    /// core (or RAYON_NUM_THREADS).
+    #[arg(long, global = true, value_name = "N")]
+    pub threads: Option<usize>,
     #[command(subcommand)]
     pub command: Command,
 }

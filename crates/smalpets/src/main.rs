@@ -7,6 +7,17 @@ use clap::Parser;
 
 fn main() -> std::process::ExitCode {
     let cli = cli::Cli::parse();
+    if let Some(n) = cli.threads {
+        if !(1..=1024).contains(&n) {
+            eprintln!("smalpets: error: --threads {n} is out of range (1 to 1024)");
+            return std::process::ExitCode::from(2);
+        }
+        // The global pool is built once, before any work; it cannot fail here.
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .expect("the thread pool is built before any parallel work");
+    }
     match cmd::run(cli) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

@@ -1,6 +1,7 @@
 //! Bad input across the commands: every case must exit with code 2, print exactly one
-//! line on stderr that names the input and the problem, never panic, and leave no
-//! output file or folder behind.
+//! line on stderr that names the input and the problem, say no clause twice (a cause
+//! is printed once, after what failed), never panic, and leave no output file or
+//! folder behind.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -54,6 +55,23 @@ impl Case {
             assert!(
                 lines[0].contains(m),
                 "{args:?}: message lacks {m:?}: {}",
+                lines[0]
+            );
+        }
+        assert!(
+            !lines[0].contains(".smalpets-"),
+            "{args:?}: the message names a hidden staging file: {}",
+            lines[0]
+        );
+        let clauses: Vec<&str> = lines[0]
+            .split([':', '(', ')', ';'])
+            .map(str::trim)
+            .filter(|c| c.len() > 3)
+            .collect();
+        for (i, c) in clauses.iter().enumerate() {
+            assert!(
+                !clauses[..i].contains(c),
+                "{args:?}: the message says `{c}` twice: {}",
                 lines[0]
             );
         }
@@ -363,7 +381,8 @@ fn datasets_that_are_broken() {
         Some(&out),
     );
     tiny_views(&c, "views");
-    c.write("out.checkpoint", b"smalpets-fit-checkpoint-3 stage=1\n\x07");
+    let damaged = format!("{} stage=1\n\x07", smalpets_fit::fit::CHECKPOINT_FORMAT);
+    c.write("out.checkpoint", damaged.as_bytes());
     c.fails(
         &[
             "fit", "--views", "views", "--preset", "fast", "--resume", "-o", "out",
@@ -434,6 +453,7 @@ fn body_models_and_avatars_that_do_not_fit() {
         skinning: smalpets_rig::skinning::FaceSkinning::bake(&good.v_template, &good.faces, &g, 2),
         gaussians: g,
         up: [0.0, 0.0, 1.0],
+        posture: "stand".into(),
         provenance: "{}".into(),
     };
     let v1 = c.path("v1.safetensors");
@@ -847,6 +867,51 @@ fn pose_and_animate_reject_bad_inputs() {
     c.fails(
         &["motions", "--check", "missing.safetensors"],
         &["missing.safetensors"],
+        None,
+    );
+}
+
+#[test]
+fn out_of_range_options_are_named_not_panicked_on() {
+    let c = Case::new();
+    let out = c.path("out");
+    let asset = c.write("pet.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    let asset = asset.to_str().unwrap();
+    for (option, says) in [
+        (
+            "sh_degree=4",
+            "option `sh_degree` = 4 is out of range (0 to 3)",
+        ),
+        ("densify_until=999999", "densify_until"),
+        ("weights.dist=-1", "weights.dist"),
+        ("image_size=8", "image_size"),
+    ] {
+        c.fails(
+            &["fit", "--asset", asset, "--option", option, "-o", "out"],
+            &[says],
+            Some(&out),
+        );
+    }
+    c.fails(
+        &["--threads", "0", "model", "info"],
+        &["--threads 0", "1 to 1024"],
+        None,
+    );
+}
+
+#[test]
+fn outputs_in_missing_folders_name_the_output_once() {
+    let c = Case::new();
+    let asset = c.write("pet.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    let asset = asset.to_str().unwrap();
+    c.fails(
+        &["views", "--asset", asset, "-o", "/nonexistent-smalpets/ds"],
+        &["/nonexistent-smalpets/ds: ", "No such file"],
+        None,
+    );
+    c.fails(
+        &["fit", "--asset", asset, "-o", "/nonexistent-smalpets/x"],
+        &["/nonexistent-smalpets/x: ", "No such file"],
         None,
     );
 }

@@ -42,9 +42,15 @@ const PEAK_RSS_BOUND_MB: f64 = 150.0;
 fn small_fit_peak_rss_is_bounded() {
     let (f, _) = first();
     let rss = f.report("a")["peak_rss_mb"].as_f64().unwrap();
-    if std::path::Path::new("/proc/self/status").exists() {
-        assert!(rss > 0.0, "no peak RSS recorded");
+    if !std::path::Path::new("/proc/self/status").exists() {
+        // The fit reads its peak from /proc: Linux has it, so there its absence fails.
+        if cfg!(target_os = "linux") {
+            panic!("/proc/self/status is missing on Linux");
+        }
+        eprintln!("skipped the memory bound: no /proc/self/status to read the peak from");
+        return;
     }
+    assert!(rss > 0.0, "no peak RSS recorded");
     assert!(
         rss < PEAK_RSS_BOUND_MB,
         "the fit peaked at {rss:.0} MB (bound {PEAK_RSS_BOUND_MB} MB)"

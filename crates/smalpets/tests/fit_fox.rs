@@ -12,6 +12,7 @@ use smalpets_core::testdata::shared;
 
 #[test]
 fn fast_fit_of_the_fox_beats_an_empty_render() {
+    smalpets_core::needs_shared!();
     let fit = fast_fit::fast_fit(
         "--asset",
         &shared("testdata/meshes/Fox.glb"),

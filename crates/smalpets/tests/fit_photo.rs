@@ -17,6 +17,7 @@ use smalpets_core::testdata::shared;
 
 #[test]
 fn fast_fit_of_the_cartoon_dog_photo() {
+    smalpets_core::needs_shared!();
     let fit = fast_fit::fast_fit(
         "--image",
         &shared("testdata/images/dog_cartoon_cg__threestudio_dog1_rgba.png"),
@@ -41,26 +42,15 @@ fn fast_fit_of_the_cartoon_dog_photo() {
         "the photo's avatar stands in its level world"
     );
     let p = &report["photo"];
-    let iou = p["iou"].as_f64().unwrap();
-    let at_input = |what: &str, key: &str| p[what][key].as_f64().unwrap();
-    let (proxy_iou, avatar_iou) = (
-        at_input("proxy_at_input_view", "iou"),
-        at_input("avatar_at_input_view", "iou"),
-    );
-    let psnr = at_input("avatar_at_input_view", "psnr_in_mask");
+    // What the program says of itself, for the log only: the assertions below score the
+    // avatar against the photo's own alpha channel.
     eprintln!(
-        "body IoU {iou:.3}, proxy IoU {proxy_iou:.3}, avatar IoU {avatar_iou:.3}, PSNR in mask {psnr:.2} dB"
+        "report: body IoU {}, proxy IoU {}, avatar IoU {}, PSNR in mask {} dB",
+        p["iou"],
+        p["proxy_at_input_view"]["iou"],
+        p["avatar_at_input_view"]["iou"],
+        p["avatar_at_input_view"]["psnr_in_mask"]
     );
-    assert!(iou > 0.75, "photo.iou {iou}");
-    assert!(
-        proxy_iou > 0.9,
-        "the proxy seen from the photo's camera: IoU {proxy_iou}"
-    );
-    assert!(
-        avatar_iou > 0.85,
-        "the avatar seen from the photo's camera: IoU {avatar_iou}"
-    );
-    assert!(psnr > 12.0, "the avatar's PSNR in the mask: {psnr} dB");
     assert_eq!(
         report["registration"]["iou"], report["final_body_iou"],
         "the fit kept the photo's body"
@@ -93,7 +83,7 @@ fn fast_fit_of_the_cartoon_dog_photo() {
     }
     let mask_iou = f64::from(inter) / f64::from(union.max(1));
     eprintln!("avatar_mask.png vs the photo's alpha: IoU {mask_iou:.3}");
-    assert!(mask_iou > 0.8, "avatar_mask.png vs alpha: IoU {mask_iou}");
+    assert!(mask_iou > 0.85, "avatar_mask.png vs alpha: IoU {mask_iou}");
     let t = &p["texture"];
     assert_eq!(
         t["seen"].as_u64().unwrap()

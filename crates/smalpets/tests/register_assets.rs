@@ -51,6 +51,7 @@ fn register_only(asset: &str, family: &str) -> serde_json::Value {
 
 #[test]
 fn the_sitting_husky_is_registered_sitting() {
+    smalpets_core::needs_shared!();
     let r = register_only(
         "testdata/generated/spar3d_dog_husky_sitting_fromphoto.glb",
         "dog",
@@ -60,6 +61,7 @@ fn the_sitting_husky_is_registered_sitting() {
 
 #[test]
 fn the_walking_horse_is_registered_standing_or_walking() {
+    smalpets_core::needs_shared!();
     let r = register_only("testdata/generated/spar3d_horse_walking.glb", "horse");
     let pose = r["pose"].as_str().unwrap();
     assert!(pose == "stand" || pose == "walk", "registered as {pose}");

@@ -6,7 +6,7 @@ use glam::Vec3;
 use smalpets_fit::data::TrainData;
 use smalpets_fit::options::Preset;
 use smalpets_fit::register::{Registration, RegistrationOptions, StartPose, register};
-use smalpets_photo::silhouette_fit::hypotheses::{ASSET_START_POSES, start_pose};
+use smalpets_rig::motion::{POSTURES, start_pose};
 use smalpets_smal::{BodyParams, Lbs, quadruped};
 use smalpets_views::cameras::{ViewSphere, holdout_indices};
 use smalpets_views::{Lighting, Mesh, MeshRenderOptions, render_mesh};
@@ -36,7 +36,7 @@ fn register_posed(pose: Vec<f32>) -> Registration {
     let test = holdout_indices(cams.len(), 4);
     let train = (0..cams.len()).filter(|i| !test.contains(i)).collect();
     let data = TrainData::new(&cams, &images, train, test, 48);
-    let starts: Vec<StartPose> = ASSET_START_POSES
+    let starts: Vec<StartPose> = POSTURES
         .iter()
         .map(|&name| StartPose {
             name: name.into(),
@@ -64,7 +64,7 @@ fn a_sitting_body_is_registered_sitting() {
     let reg = register_posed(start_pose(model, "sit").unwrap());
     assert_eq!(reg.pose, "sit");
     assert!(reg.iou > 0.85, "held-out IoU {}", reg.iou);
-    assert!(reg.hypotheses.len() >= ASSET_START_POSES.len());
+    assert!(reg.hypotheses.len() >= POSTURES.len());
 }
 
 #[test]

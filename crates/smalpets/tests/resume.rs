@@ -34,7 +34,8 @@ fn kill_when(f: &Fixture, out: &str, extra: &[&str], ready: impl Fn(&[u8]) -> bo
 
 /// The checkpoint's header line names its stage.
 fn in_stage2(checkpoint: &[u8]) -> bool {
-    checkpoint.starts_with(b"smalpets-fit-checkpoint-3 stage=2\n")
+    let header = format!("{} stage=2\n", smalpets_fit::fit::CHECKPOINT_FORMAT);
+    checkpoint.starts_with(header.as_bytes())
 }
 
 #[test]

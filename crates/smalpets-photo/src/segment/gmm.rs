@@ -104,16 +104,12 @@ pub(super) fn quad_form(d: &Lab, m: &[[f32; 3]; 3]) -> f32 {
     q
 }
 
-/// Inverse and determinant of a symmetric positive-definite 3×3 matrix.
+/// Inverse and determinant of a symmetric positive-definite 3×3 matrix (rows).
 pub(super) fn invert3(m: &[[f64; 3]; 3]) -> ([[f64; 3]; 3], f64) {
-    let c = |r: usize, s: usize| {
-        let (r1, r2) = ((r + 1) % 3, (r + 2) % 3);
-        let (s1, s2) = ((s + 1) % 3, (s + 2) % 3);
-        m[r1][s1] * m[r2][s2] - m[r1][s2] * m[r2][s1]
-    };
-    let det = m[0][0] * c(0, 0) + m[0][1] * c(0, 1) + m[0][2] * c(0, 2);
-    let inv = std::array::from_fn(|r| std::array::from_fn(|s| c(s, r) / det));
-    (inv, det)
+    // Rows in, rows out: glam is column-major, and the transpose of a symmetric
+    // matrix is itself, so its columns are our rows either way.
+    let g = glam::DMat3::from_cols_array_2d(m);
+    (g.inverse().to_cols_array_2d(), g.determinant())
 }
 
 /// Orchard–Bouman colour quantisation (the initialisation of the GrabCut paper): starting

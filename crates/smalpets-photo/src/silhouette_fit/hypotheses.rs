@@ -19,7 +19,6 @@
 
 use glam::{Mat3, Quat, Vec3};
 use smalpets_core::camera::Camera;
-use smalpets_smal::{BodyModel, BodyParams};
 
 /// Headings (degrees about the animal's up axis; 0 = side view, facing image right;
 /// 180 = facing left; −90 = facing the camera).
@@ -28,31 +27,9 @@ pub const HEADINGS_DEG: [f32; 7] = [0.0, 180.0, 45.0, 135.0, -45.0, -135.0, -90.
 /// How far the camera looks down on the animal.
 pub const CAMERA_PITCH_DEG: f32 = 10.0;
 
-/// Starting poses: the rest pose and the held end poses of these library motions.
+/// Starting poses: postures of [`smalpets_rig::motion::posture`] (the rest pose and the
+/// held end poses of the library's `sit` and `lie_down`).
 pub const START_POSES: [&str; 3] = ["stand", "sit", "lie_down"];
-
-/// Starting poses of an asset's registration: the photo's, and a walk in mid-stride
-/// (image-to-3D models are fed walking animals as often as standing ones, and a
-/// mid-stride body explains spread legs that the rest pose's straight ones do not).
-pub const ASSET_START_POSES: [&str; 4] = ["stand", "walk", "sit", "lie_down"];
-
-/// θ of a starting pose for `model` (None for an unknown name): `stand` is the rest
-/// pose, a looping motion gives its pose a quarter into the cycle (a gait's mid-stride),
-/// a one-shot motion its held end.
-pub fn start_pose(model: &BodyModel, name: &str) -> Option<Vec<f32>> {
-    let rest = BodyParams::zeros(model);
-    if name == "stand" {
-        return Some(rest.pose);
-    }
-    let motion = smalpets_rig::motion::named(name)?;
-    let mut frames = motion.frames(model, &rest, 12.0);
-    let pick = if motion.looping() {
-        frames.len() / 4
-    } else {
-        frames.len().saturating_sub(1)
-    };
-    (pick < frames.len()).then(|| frames.swap_remove(pick).pose)
-}
 
 /// Camera-from-SMAL rotation of a heading: SMAL's up (+z) to the image's up (−y),
 /// forward (+x) to image right at heading 0, then turned by the heading about up and

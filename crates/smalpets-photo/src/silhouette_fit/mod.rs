@@ -464,7 +464,7 @@ pub fn fit_body(
     let mut best: Option<(HypothesisScore, BodyParams)> = None;
     let mut scores = Vec::new();
     for pose_name in &schedule.poses {
-        let Some(pose) = hypotheses::start_pose(model, pose_name) else {
+        let Some(pose) = smalpets_rig::motion::start_pose(model, pose_name) else {
             continue;
         };
         let posed = BodyParams {

@@ -1,12 +1,15 @@
 //! Keyframed clips: poses at times, joined by quaternion slerp per joint under an
 //! easing curve, with an optional root offset per key. A looping clip's last key runs
-//! back into its first at `duration`, so the clip repeats without a jump.
+//! back into its first at `duration`, so the clip repeats without a jump. A key's pose
+//! is on top of the avatar's, or (`from_stand`) measured from the standing body and
+//! taken relative to the avatar's posture when the clip is prepared.
 
 use std::collections::BTreeMap;
 
 use glam::{Quat, Vec3};
 use smalpets_smal::BodyModel;
 
+use super::posture::Posture;
 use crate::error::RigError;
 use crate::pose::{PoseSpec, RotationSpec};
 
@@ -52,6 +55,10 @@ pub struct KeyFile {
     /// Joint rotations (names → degrees) on top of the avatar's pose.
     #[serde(default)]
     pub pose: BTreeMap<String, RotationSpec>,
+    /// Pose and root are measured from the standing body (the model's rest pose), not
+    /// added to the avatar's: the key is a whole-body posture such as sitting.
+    #[serde(default)]
+    pub from_stand: bool,
 }
 
 /// A checked key.
@@ -61,6 +68,7 @@ pub struct Key {
     pub ease: Ease,
     pub root: Vec3,
     pub pose: PoseSpec,
+    pub from_stand: bool,
 }
 
 /// A keyframed clip.
@@ -109,6 +117,7 @@ impl Clip {
                 ease: k.ease,
                 root: Vec3::from_array(k.root),
                 pose: PoseSpec::from_map(&k.pose, &format!("{what}: key {i}"))?,
+                from_stand: k.from_stand,
             });
         }
         let last = out.last().expect("non-empty").time;
@@ -130,20 +139,38 @@ impl Clip {
         })
     }
 
-    /// Resolves the keys' poses for `model`.
-    pub fn prepare(&self, model: &BodyModel) -> PreparedClip {
+    /// Resolves the keys' poses for `model`, on an avatar found in `posture`: a
+    /// from-stand key's rotation A of a joint becomes A·P⁻¹ (P the posture's), and its
+    /// root offset loses the posture's.
+    pub fn prepare(&self, model: &BodyModel, posture: &Posture) -> PreparedClip {
+        let (poses, roots) = self
+            .keys
+            .iter()
+            .map(|k| {
+                let mut pose = k.pose.resolve(model);
+                if !k.from_stand {
+                    return (pose, k.root);
+                }
+                for (q, p) in pose.iter_mut().zip(&posture.rotations) {
+                    *q = (*q * p.inverse()).normalize();
+                }
+                (pose, k.root - posture.root)
+            })
+            .unzip();
         PreparedClip {
             clip: self.clone(),
-            poses: self.keys.iter().map(|k| k.pose.resolve(model)).collect(),
+            poses,
+            roots,
         }
     }
 }
 
-/// A clip with its poses resolved for one model.
+/// A clip with its poses resolved for one model and posture.
 #[derive(Debug, Clone)]
 pub struct PreparedClip {
     clip: Clip,
     poses: Vec<Vec<Quat>>,
+    roots: Vec<Vec3>,
 }
 
 impl PreparedClip {
@@ -179,7 +206,7 @@ impl PreparedClip {
             .zip(&self.poses[b])
             .map(|(qa, qb)| qa.slerp(*qb, u))
             .collect();
-        (pose, keys[a].root.lerp(keys[b].root, u))
+        (pose, self.roots[a].lerp(self.roots[b], u))
     }
 }
 
@@ -208,6 +235,7 @@ mod tests {
             time,
             ease: Ease::Linear,
             root: [0.0, 0.0, time],
+            from_stand: false,
             pose: [(
                 "head".to_string(),
                 RotationSpec::AxisAngle([0.0, 0.0, head_deg]),
@@ -221,7 +249,7 @@ mod tests {
         let m = smalpets_smal::quadruped::builtin();
         let head = m.joint_index("Head").unwrap();
         let clip = Clip::new(&[key(0.0, 0.0), key(1.0, 90.0)], Some(2.0), true, "test").unwrap();
-        let p = clip.prepare(m);
+        let p = clip.prepare(m, &Posture::stand(m));
         let angle = |t: f32| p.sample(t).0[head].to_scaled_axis().z.to_degrees();
         assert!(angle(0.0).abs() < 1e-3);
         assert!(
@@ -238,7 +266,7 @@ mod tests {
         assert!((p.sample(1.5).1.z - 0.5).abs() < 1e-6);
 
         let once = Clip::new(&[key(0.5, 0.0), key(1.0, 90.0)], None, false, "test").unwrap();
-        let p = once.prepare(m);
+        let p = once.prepare(m, &Posture::stand(m));
         assert!(
             (p.sample(0.0).0[head].to_scaled_axis().z).abs() < 1e-6,
             "held before the first key"

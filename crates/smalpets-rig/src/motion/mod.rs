@@ -6,7 +6,9 @@
 //! same way. Every motion is applied on top of an avatar's fitted parameters: joint
 //! rotations compose with the fitted pose, and the root offset moves the body along
 //! its own forward/left/up axes (scaled by the avatar's global scale), so any motion
-//! plays on any avatar of any body model.
+//! plays on any avatar of any body model. Keys marked `from_stand` are measured from
+//! the standing body instead and play relative to the avatar's [`posture`], so a clip
+//! that sits a standing dog down leaves a sitting one seated.
 //!
 //! Motion file (TOML):
 //! ```toml
@@ -16,6 +18,7 @@
 //! [[key]]
 //! time = 0.0
 //! ease = "in_out"  # linear | in | out | in_out: the segment arriving at this key
+//! from_stand = false # true: pose and root are from the standing body, not the avatar's
 //! root = [0, 0, 0] # forward, left, up in body lengths
 //! pose = { tail = [0, 0, 30], left_front_leg = [0, -40, 0] }  # degrees
 //! ```
@@ -25,6 +28,7 @@
 pub mod clip;
 pub mod gait;
 mod library;
+pub mod posture;
 
 use std::path::Path;
 
@@ -37,6 +41,7 @@ use crate::sequence::PoseSequence;
 use clip::{Clip, KeyFile, PreparedClip};
 use gait::{Gait, PreparedGait};
 pub use library::{LIBRARY, library, named};
+pub use posture::{POSTURES, Posture, start_pose};
 
 /// What a motion is made of.
 #[derive(Debug, Clone, PartialEq)]
@@ -164,9 +169,16 @@ impl Motion {
         if self.looping() { n.max(1) } else { n + 1 }
     }
 
-    /// One play at `fps`, applied on top of `base` (the avatar's fitted parameters).
-    pub fn frames(&self, model: &BodyModel, base: &BodyParams, fps: f32) -> Vec<BodyParams> {
-        self.frames_n(model, base, fps, self.frame_count(fps))
+    /// One play at `fps`, applied on top of `base` (the avatar's fitted parameters,
+    /// found in `posture`).
+    pub fn frames(
+        &self,
+        model: &BodyModel,
+        base: &BodyParams,
+        posture: &Posture,
+        fps: f32,
+    ) -> Vec<BodyParams> {
+        self.frames_n(model, base, posture, fps, self.frame_count(fps))
     }
 
     /// `n` frames at `fps` from the start (a loop repeats; a one-shot holds its end).
@@ -176,10 +188,11 @@ impl Motion {
         &self,
         model: &BodyModel,
         base: &BodyParams,
+        posture: &Posture,
         fps: f32,
         n: usize,
     ) -> Vec<BodyParams> {
-        let player = self.player(model, base);
+        let player = self.player(model, base, posture);
         let dt = if self.looping() {
             self.duration() / self.frame_count(fps) as f32
         } else {
@@ -188,15 +201,11 @@ impl Motion {
         (0..n).map(|i| player.at(base, i as f32 * dt)).collect()
     }
 
-    fn player(&self, model: &BodyModel, base: &BodyParams) -> Player {
-        let joints = smalpets_smal::lbs::rest_joints(model, &base.betas)
-            .or_else(|_| smalpets_smal::lbs::rest_joints(model, &[]))
-            .unwrap_or_default();
-        let xs = joints.chunks_exact(3).map(|j| j[0]);
-        let (lo, hi) = xs.fold((f32::MAX, f32::MIN), |(l, h), x| (l.min(x), h.max(x)));
-        let body_length = if hi > lo { hi - lo } else { 1.0 };
+    fn player(&self, model: &BodyModel, base: &BodyParams, posture: &Posture) -> Player {
+        let joints = rest_joints(model, &base.betas);
+        let body_length = body_length(&joints);
         let kind = match &self.kind {
-            MotionKind::Clip(c) => Prepared::Clip(c.prepare(model)),
+            MotionKind::Clip(c) => Prepared::Clip(c.prepare(model, posture)),
             MotionKind::Gait(g) => Prepared::Gait(g.prepare(model, &joints)),
             MotionKind::Sequence(s) => Prepared::Sequence(s.clone(), model.num_joints()),
         };
@@ -206,6 +215,20 @@ impl Motion {
             orient: Quat::from_scaled_axis(Vec3::from_array(base.global_orient)),
         }
     }
+}
+
+/// The rest skeleton's joints for `betas` (the mean shape's if they do not fit).
+fn rest_joints(model: &BodyModel, betas: &[f32]) -> Vec<f32> {
+    smalpets_smal::lbs::rest_joints(model, betas)
+        .or_else(|_| smalpets_smal::lbs::rest_joints(model, &[]))
+        .unwrap_or_default()
+}
+
+/// The unit of root offsets: the rest skeleton's extent along the body (x).
+fn body_length(joints: &[f32]) -> f32 {
+    let xs = joints.chunks_exact(3).map(|j| j[0]);
+    let (lo, hi) = xs.fold((f32::MAX, f32::MIN), |(l, h), x| (l.min(x), h.max(x)));
+    if hi > lo { hi - lo } else { 1.0 }
 }
 
 enum Prepared {

@@ -34,7 +34,7 @@ use crate::model::BodyModel;
 /// [`SmalError::Pickle`], the crate's error for everything else.
 #[derive(Debug, thiserror::Error)]
 pub enum PickleError {
-    #[error("{}: cannot read the pickle: {source}", path.display())]
+    #[error("{}: cannot read the pickle", path.display())]
     Io {
         path: PathBuf,
         source: std::io::Error,

@@ -1,7 +1,16 @@
 //! A general PLY reader: any format (ASCII, binary little- or big-endian), any
 //! elements, scalar and list properties of every PLY type, decoded into one column per
-//! property. Both the 3DGS splat reader and the mesh importer build on it, so there is
-//! one place that knows the format and guards against lying headers.
+//! property. Both the 3DGS splat reader and the mesh importers (assets, mesh sequences)
+//! build on it, so there is one place that knows the format and guards against lying
+//! headers.
+//!
+//! Our own rather than a crate's (`ply-rs`, `serde-ply`) because PLY files reach us
+//! from users and from other tools, and their headers state counts the data may not
+//! hold: the body is checked against the bytes actually left before anything is
+//! allocated ([`SplatError::CountTooLarge`], [`SplatError::Truncated`]), every error
+//! names the file and the element, and the reader runs under the `ply` and `splat_ply`
+//! fuzz targets (`fuzz/`). Decoding into one column per property also lets the 3DGS
+//! reader copy whole columns instead of walking a map per vertex.
 //!
 //! ```
 //! use smalpets_splat::ply::Ply;
@@ -57,6 +66,47 @@ impl Ply {
     pub fn element(&self, name: &str) -> Option<&ElementData> {
         self.elements.iter().find(|e| e.name == name)
     }
+
+    /// The triangle mesh of the `vertex` element's x, y, z and the `face` element's
+    /// `vertex_indices` (or `vertex_index`) lists, polygons fan-triangulated; no faces
+    /// when there is no `face` element. The error is the problem as a phrase, for the
+    /// caller's error naming the file (the mesh importer's, a mesh sequence's).
+    pub fn triangle_mesh(&self) -> Result<TriangleMesh, String> {
+        let v = self.element("vertex").ok_or("it has no vertex element")?;
+        let coord = |name: &str| {
+            v.f32(name)
+                .ok_or_else(|| format!("its vertices have no {name} property"))
+        };
+        let (x, y, z) = (coord("x")?, coord("y")?, coord("z")?);
+        let positions = (0..v.len()).map(|i| [x[i], y[i], z[i]]).collect();
+        let mut triangles = Vec::new();
+        if let Some(f) = self.element("face") {
+            let list = f
+                .list("vertex_indices")
+                .or_else(|| f.list("vertex_index"))
+                .ok_or("its faces have no vertex_indices list")?;
+            let idx = list
+                .values_u32()
+                .ok_or("a face index is negative or not an integer")?;
+            for w in list.offsets.windows(2) {
+                let face = &idx[w[0]..w[1]];
+                for k in 1..face.len().saturating_sub(1) {
+                    triangles.push([face[0], face[k], face[k + 1]]);
+                }
+            }
+        }
+        Ok(TriangleMesh {
+            positions,
+            triangles,
+        })
+    }
+}
+
+/// Vertex positions and triangles of a PLY mesh ([`Ply::triangle_mesh`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TriangleMesh {
+    pub positions: Vec<[f32; 3]>,
+    pub triangles: Vec<[u32; 3]>,
 }
 
 impl Header {

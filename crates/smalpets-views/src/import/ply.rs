@@ -15,10 +15,7 @@ use crate::error::ViewsError;
 use crate::mesh::{Material, Mesh, Primitive};
 
 pub(super) fn load(path: &Path) -> Result<(AssetContent, AssetStats), ViewsError> {
-    let err = |source| ViewsError::Ply {
-        path: path.to_path_buf(),
-        source: Box::new(source),
-    };
+    let err = |e| ViewsError::Ply(Box::new(e));
     let ply = Ply::read(path).map_err(err)?;
     if is_gaussian_ply(&ply) {
         let g = gaussians_from_ply(&ply, path).map_err(err)?;
@@ -39,16 +36,11 @@ pub(super) fn load(path: &Path) -> Result<(AssetContent, AssetStats), ViewsError
         stats.gaussians = g.len();
         return Ok((AssetContent::Splat(g), stats));
     }
-    let v = ply
-        .element("vertex")
-        .ok_or_else(|| ViewsError::malformed(path, "it has no vertex element"))?;
-    let coord = |name: &str| {
-        v.f32(name).ok_or_else(|| {
-            ViewsError::malformed(path, format!("its vertices have no {name} property"))
-        })
-    };
-    let (x, y, z) = (coord("x")?, coord("y")?, coord("z")?);
-    let positions: Vec<Vec3> = (0..v.len()).map(|i| Vec3::new(x[i], y[i], z[i])).collect();
+    let tri = ply
+        .triangle_mesh()
+        .map_err(|problem| ViewsError::malformed(path, problem))?;
+    let positions: Vec<Vec3> = tri.positions.iter().map(|&p| Vec3::from(p)).collect();
+    let v = ply.element("vertex").expect("triangle_mesh checked it");
     let channel = |name: &str| v.scalar(name).map(|c| c.to_unit_f32());
     let colors = match (channel("red"), channel("green"), channel("blue")) {
         (Some(r), Some(g), Some(b)) => {
@@ -69,28 +61,12 @@ pub(super) fn load(path: &Path) -> Result<(AssetContent, AssetStats), ViewsError
         }
         _ => None,
     };
-    let mut triangles = Vec::new();
-    if let Some(f) = ply.element("face") {
-        let list = f
-            .list("vertex_indices")
-            .or_else(|| f.list("vertex_index"))
-            .ok_or_else(|| ViewsError::malformed(path, "its faces have no vertex_indices list"))?;
-        let idx = list.values_u32().ok_or_else(|| {
-            ViewsError::malformed(path, "a face index is negative or not an integer")
-        })?;
-        for w in list.offsets.windows(2) {
-            let face = &idx[w[0]..w[1]];
-            for k in 1..face.len().saturating_sub(1) {
-                triangles.push([face[0], face[k], face[k + 1]]);
-            }
-        }
-    }
     let mesh = Mesh {
         primitives: vec![Primitive {
             positions,
             uvs: None,
             colors,
-            triangles,
+            triangles: tri.triangles,
             material: 0,
         }],
         materials: vec![Material::flat(Vec4::ONE)],

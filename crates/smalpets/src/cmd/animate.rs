@@ -120,6 +120,7 @@ pub fn load_frames(
     Ok(Frames::Params(m.frames_n(
         model,
         &avatar.params,
+        &avatar.posture_on(model),
         fps,
         count,
     )))

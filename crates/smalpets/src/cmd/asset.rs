@@ -2,7 +2,6 @@
 
 use std::path::PathBuf;
 
-use anyhow::Context;
 use smalpets_views::orient::guess_orientation;
 use smalpets_views::{AssetStats, ImportOptions, load_asset};
 
@@ -13,18 +12,45 @@ pub enum AssetCommand {
     Info {
         /// The asset file.
         file: PathBuf,
+        /// Print one JSON object instead of text.
+        #[arg(long)]
+        json: bool,
     },
 }
 
 pub fn run(c: AssetCommand) -> anyhow::Result<()> {
     match c {
-        AssetCommand::Info { file } => info(file),
+        AssetCommand::Info { file, json } => info(file, json),
     }
 }
 
-fn info(file: PathBuf) -> anyhow::Result<()> {
-    let asset = load_asset(&file, &ImportOptions::default()).context("asset info failed")?;
+fn info(file: PathBuf, json: bool) -> anyhow::Result<()> {
+    let asset = load_asset(&file, &ImportOptions::default())?;
     let s: &AssetStats = &asset.stats;
+    if json {
+        let (lo, hi) = asset.bounds();
+        let g = guess_orientation(&asset);
+        let out = serde_json::json!({
+            "file": file.display().to_string(),
+            "format": format!("{:?}", s.format),
+            "gaussians": s.gaussians,
+            "meshes": s.meshes,
+            "primitives": s.primitives,
+            "nodes": s.nodes,
+            "triangles": s.triangles,
+            "vertices": s.vertices,
+            "materials": s.materials,
+            "vertex_coloured_primitives": s.vertex_colored_primitives,
+            "textures": s.textures.iter().map(|(w, h)| [w, h]).collect::<Vec<_>>(),
+            "skins": s.skins.iter().map(|k| serde_json::json!({ "name": k.name, "joints": k.joints })).collect::<Vec<_>>(),
+            "animations": s.animations.iter().map(|a| serde_json::json!({ "name": a.name, "seconds": a.duration_secs })).collect::<Vec<_>>(),
+            "bounds": { "min": lo.to_array(), "max": hi.to_array() },
+            "up_guess": { "axis": g.up.to_string(), "confidence": g.up_confidence },
+            "forward_guess": { "direction": g.forward.to_array(), "confidence": g.forward_confidence },
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(());
+    }
     println!("file: {}", file.display());
     println!("format: {:?}", s.format);
     if s.gaussians > 0 {

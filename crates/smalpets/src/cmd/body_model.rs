@@ -5,7 +5,6 @@
 use std::borrow::Cow;
 use std::path::PathBuf;
 
-use anyhow::Context;
 use smalpets_smal::BodyModel;
 
 /// The `--smal` option shared by the subcommands that need a body model.
@@ -34,8 +33,7 @@ impl SmalArg {
         match &self.path() {
             None => Ok(Cow::Borrowed(smalpets_smal::quadruped::builtin())),
             Some(p) => {
-                let m = smalpets_smal::load_model(p)
-                    .with_context(|| format!("cannot use {} as the body model", p.display()))?;
+                let m = smalpets_smal::load_model(p)?;
                 Ok(Cow::Owned(m))
             }
         }

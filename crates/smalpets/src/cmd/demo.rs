@@ -67,8 +67,9 @@ pub fn fit_demo_avatar(dir: &Path, preset: super::fit::PresetArg) -> anyhow::Res
     println!("wrote {}", glb.display());
     let out = dir.join("avatar");
     if out.join("avatar.safetensors").exists() {
-        std::fs::remove_dir_all(&out)
-            .with_context(|| format!("cannot replace the earlier demo avatar {}", out.display()))?;
+        std::fs::remove_dir_all(&out).with_context(|| {
+            format!("{}: cannot replace the earlier demo avatar", out.display())
+        })?;
     }
     fit_demo_dog(glb, &out, preset, Vec::new(), false)?;
     println!(
@@ -165,7 +166,7 @@ fn coat(verts: &[f32]) -> Vec<[f32; 4]> {
 /// raised, into `dir`, plus `contact-sheet.png`; returns the files written.
 pub fn write_body_pictures(dir: &Path, size: u32) -> anyhow::Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir)
-        .with_context(|| format!("cannot create the folder {}", dir.display()))?;
+        .with_context(|| format!("{}: cannot create the folder", dir.display()))?;
     smalpets_core::atomic::check_writable(dir.join("probe"))?;
     let model = quadruped::builtin();
     let mut written = Vec::new();

@@ -7,7 +7,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, bail};
+use anyhow::bail;
 use smalpets_export::{Clip, CloudFormat, rigged_glb, splat_glb, write_cloud, write_sequence};
 use smalpets_rig::avatar::Avatar;
 use smalpets_rig::drive::Driver;
@@ -96,7 +96,7 @@ fn clip(spec: &str, model: &BodyModel, avatar: &Avatar, a: &Args) -> anyhow::Res
     Ok(Clip {
         name: m.name().to_string(),
         fps: a.fps,
-        frames: m.frames_n(model, &avatar.params, a.fps, n),
+        frames: m.frames_n(model, &avatar.params, &avatar.posture_on(model), a.fps, n),
     })
 }
 
@@ -157,6 +157,5 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 }
 
 fn write(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    smalpets_core::atomic::write_atomic(path, bytes)
-        .with_context(|| format!("cannot export to {}", path.display()))
+    Ok(smalpets_core::atomic::write_atomic(path, bytes)?)
 }

@@ -18,9 +18,9 @@ use smalpets_fit::data::TrainData;
 use smalpets_fit::fit::{BodyStart, CheckpointSpec, FitOutcome, Progress, fit_from};
 use smalpets_fit::options::{FitOptions, Preset};
 use smalpets_fit::register::StartPose;
-use smalpets_photo::silhouette_fit::hypotheses::{ASSET_START_POSES, start_pose};
 use smalpets_raster::{Rasterizer, RenderOptions};
 use smalpets_rig::avatar::{Avatar, ModelId};
+use smalpets_rig::motion::{POSTURES, start_pose};
 use smalpets_rig::skinning::FaceSkinning;
 use smalpets_splat::Gaussians;
 
@@ -126,6 +126,7 @@ pub fn resolve_options(
 pub fn run(a: Args) -> anyhow::Result<()> {
     let opts = resolve_options(a.preset.into(), a.seed, &a.options)?;
     let model = a.smal.load()?;
+    opts.validate(model.num_joints())?;
     if model.family(&a.family).is_none() && !model.families.is_empty() {
         let known: Vec<&str> = model.families.iter().map(|f| f.name.as_str()).collect();
         bail!(
@@ -134,8 +135,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             known.join(", ")
         );
     }
-    let staged = StagedDir::new(&a.output)
-        .with_context(|| format!("cannot create the output folder {}", a.output.display()))?;
+    let staged = StagedDir::new(&a.output)?;
     let root = staged.path().to_path_buf();
 
     let photo = match &a.photo.image {
@@ -156,7 +156,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let views_dir = match (&asset, &a.views) {
         (Some(asset), _) => {
             let dir = root.join("views");
-            let mut views = super::views::Args::for_fit(asset, &dir, 2 * opts.image_size);
+            let mut views =
+                super::views::Args::for_fit(asset, &dir, opts.views_oversample * opts.image_size);
             views.quiet = a.quiet;
             if photo.is_some() {
                 // The proxy is written in the body model's frame: no guessing needed.
@@ -207,7 +208,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let start = match photo_in_dataset {
         Some((p, m)) => BodyStart::Known(p.initial_body(m)),
         None => BodyStart::Search {
-            poses: ASSET_START_POSES
+            poses: POSTURES
                 .iter()
                 .filter_map(|&name| {
                     let pose = start_pose(&model, name)?;
@@ -289,6 +290,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         gaussians: out.stage2.clone(),
         skinning,
         up: ds.up().to_array(),
+        posture: match &photo {
+            Some(p) => p.posture.clone(),
+            None if POSTURES.contains(&reg.pose.as_str()) => reg.pose.clone(),
+            None => "stand".into(),
+        },
         provenance: json!({ "input": input, "preset": opts.preset, "seed": opts.seed }).to_string(),
     };
     avatar.save(&root.join("avatar.safetensors"))?;
@@ -311,19 +317,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         .filter(|q| !q.passes())
         .map(|q| q.motion.as_str())
         .collect();
-    report["animation_check"] = json!({
-        "passed": check.len() - failing.len(),
-        "motions": check.iter().map(|q| {
-            let mut v = json!(q);
-            v["passes"] = json!(q.passes());
-            v
-        }).collect::<Vec<_>>(),
-        "bounds": {
-            "worst_offset": smalpets_rig::quality::MAX_OFFSET,
-            "worst_stretch": smalpets_rig::quality::MAX_STRETCH,
-            "stretch_p99": smalpets_rig::quality::MAX_STRETCH_P99,
-        },
-    });
+    report["animation_check"] = smalpets_rig::quality::check_report(&check);
     let poor_fit = reg.poor_fit || !failing.is_empty();
     report["poor_fit"] = json!(poor_fit);
     if !failing.is_empty() && !a.quiet {

@@ -8,12 +8,42 @@ use smalpets_rig::avatar::{Avatar, FORMAT, VERSION};
 pub struct Args {
     /// The avatar file (avatar.safetensors written by `smalpets fit`).
     pub avatar: PathBuf,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
     let av = Avatar::load(&a.avatar)?;
     let g = &av.gaussians;
     let p = &av.params;
+    if a.json {
+        let provenance: serde_json::Value =
+            serde_json::from_str(&av.provenance).unwrap_or(av.provenance.clone().into());
+        let out = serde_json::json!({
+            "file": a.avatar.display().to_string(),
+            "format": FORMAT,
+            "version": VERSION,
+            "model": { "name": av.model.name, "hash": av.model.hash },
+            "body_mesh": { "vertices": av.rest_verts.len() / 3, "faces": av.faces.len() },
+            "gaussians": g.len(),
+            "sh_degree": g.sh_degree,
+            "skinning_k": av.skinning.k,
+            "params": {
+                "betas": p.betas,
+                "pose": p.pose,
+                "global_orient": p.global_orient,
+                "transl": p.transl,
+                "scale": p.scale,
+                "offsets": p.offsets.is_some(),
+            },
+            "posture": av.posture,
+            "up": av.up,
+            "provenance": provenance,
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(());
+    }
     println!("{}: {FORMAT} version {VERSION}", a.avatar.display());
     println!("body model:   {} (hash {})", av.model.name, av.model.hash);
     println!(
@@ -41,6 +71,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             "max {:.4}",
             d.iter().fold(0.0f32, |m, x| m.max(x.abs()))
         ))
+    );
+    println!(
+        "posture:      {} (clips keyed from standing play from it)",
+        av.posture
     );
     println!("provenance:   {}", av.provenance);
     Ok(())

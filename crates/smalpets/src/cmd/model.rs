@@ -43,6 +43,9 @@ pub enum ModelCommand {
 pub struct InfoArgs {
     #[command(flatten)]
     pub smal: SmalArg,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -130,6 +133,43 @@ fn shape_names(model: &BodyModel) -> Option<Vec<&'static str>> {
 
 fn info(a: &InfoArgs) -> anyhow::Result<()> {
     let m = a.smal.load()?;
+    if a.json {
+        let joints: Vec<_> = m
+            .joint_names
+            .iter()
+            .zip(&m.parents)
+            .map(|(name, &p)| {
+                serde_json::json!({
+                    "name": name,
+                    "parent": usize::try_from(p).ok().map(|p| &m.joint_names[p]),
+                })
+            })
+            .collect();
+        let shape: Vec<_> = match shape_names(&m) {
+            Some(names) => quadruped::SHAPE_PARAMS
+                .iter()
+                .zip(names)
+                .map(|(p, n)| serde_json::json!({ "name": n, "step": p.step, "description": p.description }))
+                .collect(),
+            None => Vec::new(),
+        };
+        let out = serde_json::json!({
+            "model": m.name,
+            "source": a.smal.describe(),
+            "vertices": m.num_verts(),
+            "faces": m.num_faces(),
+            "shape_coefficients": m.num_betas(),
+            "pose_blend_shapes": m.posedirs.is_some(),
+            "left_right_map": m.sym_idx.is_some(),
+            "face_part_labels": m.face_parts.is_some(),
+            "pose_prior": m.pose_prior.is_some(),
+            "joints": joints,
+            "shape_directions": shape,
+            "families": m.families.iter().map(|f| serde_json::json!({ "name": f.name, "mean": f.mean })).collect::<Vec<_>>(),
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(());
+    }
     println!("model: {} ({})", m.name, a.smal.describe());
     println!(
         "vertices: {}  faces: {}  joints: {}  shape coefficients: {}  pose blend shapes: {}",
@@ -443,6 +483,7 @@ mod tests {
 
     #[test]
     fn build_on_the_shared_smal_arrays_writes_a_loadable_model() {
+        smalpets_core::needs_shared!();
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("smal-built.safetensors");
         let args = BuildArgs {

@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, bail};
+use anyhow::bail;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 use smalpets_core::atomic::{check_writable, write_atomic};
@@ -129,8 +129,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     {
         bail!("--up {u} and --forward {f} must be different axes");
     }
-    check_writable(&a.output)
-        .with_context(|| format!("cannot write the dataset {}", a.output.display()))?;
+    check_writable(&a.output)?;
     let opts = ImportOptions {
         frame: a.frame,
         animation: a.animation.clone(),

@@ -39,8 +39,7 @@ impl Sink {
     /// Checks that `path` can be written (and, for `.mp4`, that ffmpeg runs).
     pub fn open(path: &Path) -> anyhow::Result<Self> {
         if is_dir_path(path) {
-            let staged = StagedDir::new(path)
-                .with_context(|| format!("cannot create the frames folder {}", path.display()))?;
+            let staged = StagedDir::new(path)?;
             return Ok(Sink::Dir { staged, count: 0 });
         }
         let ext = path
@@ -98,8 +97,7 @@ impl Sink {
     pub fn finish(self, fps: f32) -> anyhow::Result<PathBuf> {
         match self {
             Sink::Gif { path, frames } => {
-                write_atomic(&path, &encode_gif(&frames, fps)?)
-                    .with_context(|| format!("cannot write {}", path.display()))?;
+                write_atomic(&path, &encode_gif(&frames, fps)?)?;
                 Ok(path)
             }
             Sink::Mp4 { path, frames } => {
@@ -175,9 +173,8 @@ fn encode_mp4(path: &Path, frames: &[RgbaImage], fps: f32) -> anyhow::Result<()>
     }
     let out = child.wait_with_output().context("ffmpeg did not finish");
     let done = match out {
-        Ok(o) if o.status.success() => {
-            std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
-        }
+        Ok(o) if o.status.success() => std::fs::rename(&tmp, path)
+            .with_context(|| format!("{}: cannot be written", path.display())),
         Ok(o) => Err(anyhow::anyhow!(
             "ffmpeg could not write {}: {}",
             path.display(),

@@ -6,8 +6,10 @@
 //! animal's left and a little ahead and above, along its own axes) that holds every
 //! frame; `follow` is the same view riding along with the root's travel, framed on the
 //! motion with the travel taken out; `orbit` circles the animal once over the clip;
-//! `auto` is `fixed` unless the animal travels farther than its own length (a trot or
-//! gallop would shrink to a speck), then `follow`.
+//! `auto` is `fixed` unless the animal travels more than [`FOLLOW_TRAVEL`] of its own
+//! length, then `follow`: a fixed view holding a whole walk shows the animal small and
+//! off to one side at every moment (a walk GIF of an unseen big cat had it in the right
+//! half at 40% of the width), a following one keeps it centred and large.
 
 use glam::{Affine3A, Quat, Vec3};
 use image::RgbaImage;
@@ -21,10 +23,13 @@ use crate::cmd::model::render::frame_view;
 /// Backdrop (display RGB, 0..1): a light warm grey.
 const BACKDROP: [f32; 3] = [0.93, 0.93, 0.91];
 
+/// Travel over the clip, in body lengths, beyond which `auto` follows the animal.
+pub const FOLLOW_TRAVEL: f32 = 0.2;
+
 /// How the camera moves.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum CameraMode {
-    /// Fixed, or follow when the animal travels farther than its own length.
+    /// Fixed, or follow when the animal travels more than a fifth of its length.
     Auto,
     /// Circle the animal once over the clip.
     Orbit,
@@ -76,7 +81,7 @@ pub fn plan(
                 (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
                 |(l, h), p| (l.min(*p), h.max(*p)),
             );
-            if travel > (hi - lo).max_element() {
+            if travel > FOLLOW_TRAVEL * (hi - lo).max_element() {
                 CameraMode::Follow
             } else {
                 CameraMode::Fixed
@@ -170,5 +175,59 @@ impl Painter {
             *px = image::Rgba([c(rgb[0]), c(rgb[1]), c(rgb[2]), 255]);
         }
         Ok(img)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use smalpets_rig::drive::surface_avatar;
+    use smalpets_rig::motion::{self, Posture};
+    use smalpets_smal::{BodyParams, Lbs, quadruped};
+
+    /// Every frame's body, seen by its camera: centred, and filling most of the picture.
+    #[test]
+    fn animations_keep_the_animal_centred_and_large() {
+        let m = quadruped::builtin();
+        let base = BodyParams::zeros(m);
+        let avatar = surface_avatar(m, &base, 500, 1).unwrap();
+        let size = 128;
+        for name in ["walk", "trot", "sit", "give_paw"] {
+            let frames = motion::named(name)
+                .unwrap()
+                .frames(m, &base, &Posture::stand(m), 24.0);
+            let mut lbs = Lbs::new();
+            let (mut bodies, mut roots) = (Vec::new(), Vec::new());
+            for f in &frames {
+                let posed = lbs.forward(m, f).unwrap();
+                bodies.push(subsample(&posed.verts, 3));
+                roots.push(Vec3::from_slice(&posed.joints[0..3]));
+            }
+            let cams = plan(CameraMode::Auto, size, &avatar, &bodies, &roots);
+            for (f, (cam, body)) in cams.iter().zip(&bodies).enumerate() {
+                let (mut u0, mut u1, mut v0, mut v1) = (f32::MAX, f32::MIN, f32::MAX, f32::MIN);
+                for p in body {
+                    let (u, v, _) = cam.project(*p).unwrap();
+                    (u0, u1, v0, v1) = (u0.min(u), u1.max(u), v0.min(v), v1.max(v));
+                }
+                let s = size as f32;
+                let centre = ((u0 + u1) / 2.0 - s / 2.0)
+                    .abs()
+                    .max(((v0 + v1) / 2.0 - s / 2.0).abs());
+                let extent = (u1 - u0).max(v1 - v0);
+                assert!(
+                    u0 >= 0.0 && v0 >= 0.0 && u1 <= s && v1 <= s,
+                    "{name} frame {f} leaves the picture: [{u0}, {u1}] × [{v0}, {v1}]"
+                );
+                assert!(
+                    centre < 0.15 * s,
+                    "{name} frame {f} is {centre} px off centre"
+                );
+                assert!(
+                    extent > 0.6 * s,
+                    "{name} frame {f} fills {extent} of {s} px"
+                );
+            }
+        }
     }
 }

@@ -32,6 +32,10 @@ pub fn run(a: FitArgs) -> anyhow::Result<()> {
     let dir = tempfile::tempdir().context("cannot make a temporary folder")?;
     let glb = write_demo_dog(dir.path())?;
     let out = dir.path().join("avatar");
+    // Densification stays within the shortened Stage II, as the options require.
+    let densify_until = smalpets_fit::options::FitOptions::preset(a.preset.into())
+        .densify_until
+        .min(a.iters);
     fit_demo_dog(
         glb,
         &out,
@@ -39,6 +43,7 @@ pub fn run(a: FitArgs) -> anyhow::Result<()> {
         vec![
             format!("stage1_iters={}", a.iters),
             format!("stage2_iters={}", a.iters),
+            format!("densify_until={densify_until}"),
         ],
         true,
     )?;

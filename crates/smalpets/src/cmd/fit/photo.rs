@@ -97,6 +97,9 @@ pub struct Prepared {
     mask: GrayImage,
     proxy: Proxy,
     canonical: bool,
+    /// The posture the photo's body was fitted in (`stand` when `--canonical`
+    /// re-posed it).
+    pub posture: String,
     report: Value,
 }
 
@@ -237,6 +240,11 @@ pub fn prepare(
         mask,
         proxy,
         canonical: a.canonical,
+        posture: if a.canonical {
+            "stand".into()
+        } else {
+            fit.start_pose.clone()
+        },
         report,
     })
 }

@@ -5,8 +5,6 @@
 
 use std::path::Path;
 
-use anyhow::Context;
-
 /// The mesh formats `smalpets model pose` writes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MeshFormat {
@@ -40,8 +38,7 @@ pub fn write_mesh(
         MeshFormat::Ply => ply_bytes(verts, faces),
         MeshFormat::Glb => smalpets_export::glb::mesh_glb("body", verts, faces, None)?,
     };
-    smalpets_core::atomic::write_atomic(path, &bytes)
-        .with_context(|| format!("cannot write the mesh {}", path.display()))
+    Ok(smalpets_core::atomic::write_atomic(path, &bytes)?)
 }
 
 fn obj_bytes(verts: &[f32], faces: &[[u32; 3]]) -> Vec<u8> {
@@ -84,8 +81,7 @@ pub fn write_coloured_glb(
     colours: &[[f32; 4]],
 ) -> anyhow::Result<()> {
     let bytes = smalpets_export::glb::mesh_glb("body", verts, faces, Some(colours))?;
-    smalpets_core::atomic::write_atomic(path, &bytes)
-        .with_context(|| format!("cannot write the mesh {}", path.display()))
+    Ok(smalpets_core::atomic::write_atomic(path, &bytes)?)
 }
 
 #[cfg(test)]

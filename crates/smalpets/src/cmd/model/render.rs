@@ -77,6 +77,5 @@ pub fn write_png(path: &Path, img: &RgbaImage) -> anyhow::Result<()> {
         image::ImageFormat::Png,
     )
     .context("cannot encode the PNG")?;
-    smalpets_core::atomic::write_atomic(path, &bytes)
-        .with_context(|| format!("cannot write the picture {}", path.display()))
+    Ok(smalpets_core::atomic::write_atomic(path, &bytes)?)
 }

@@ -1,4 +1,7 @@
-//! Point-to-mesh distance L_dist of Stage II, whose gradient reaches only the mesh.
+//! Closest points on a body mesh: the point-to-mesh distance L_dist of the fit's
+//! Stage II (whose gradient reaches only the mesh), the surface point skinning binds a
+//! Gaussian around, and the animation guard's drift from the surface. It sits beside
+//! the model's other mesh terms ([`crate::losses`]) so that fitting and rigging share it.
 //!
 //! The paper keeps unbound Gaussians near the SMAL surface with λ_dist · mean distance of
 //! each centre to its closest point on the posed mesh, and sends the gradient only to the
