@@ -83,10 +83,10 @@ impl MotionQuality {
 
     /// Whether the motion keeps to the ground: planted paws within [`MAX_PAW_SLIDE`],
     /// the body within [`MAX_PENETRATION`] of the floor. Reported beside
-    /// [`MotionQuality::passes`], not in it: the library's motions are keyed joint
-    /// angles with hand-set root offsets, and on the built-in dog itself a walk glides
-    /// its planted paws by 0.14 body lengths and `sit` sinks the haunches 0.10 below the
-    /// floor; grounding the motions (foot locking, a floor clamp) is the fix.
+    /// [`MotionQuality::passes`], not in it, while the library's keyed motions fail it:
+    /// playback keeps the body on the floor ([`crate::motion::Motion::frames_on`]), but
+    /// nothing locks a planted paw yet, and on the built-in dog itself a walk glides its
+    /// planted paws by 0.14 body lengths and `wag_tail`'s hip sway by 0.045.
     pub fn grounded(&self) -> bool {
         self.paw_slide <= MAX_PAW_SLIDE && self.floor_penetration <= MAX_PENETRATION
     }
@@ -298,15 +298,9 @@ pub fn measure(
     max_gaussians: usize,
 ) -> Result<MotionQuality, RigError> {
     let avatar = driver.avatar();
-    let base = avatar.params.clone();
     let faces = avatar.faces.clone();
     let rest = avatar.gaussians.clone();
-    let all = motion.frames(
-        driver.model(),
-        &base,
-        &avatar.posture_on(driver.model()),
-        fps,
-    );
+    let all = motion.frames_on(driver.model(), avatar, fps, None)?;
     let step = all.len().div_ceil(max_frames.max(1)).max(1);
     let stride = rest.len().div_ceil(max_gaussians.max(1)).max(1);
     let sample: Vec<usize> = (0..rest.len()).step_by(stride).collect();

@@ -243,25 +243,41 @@ fn clips_keyed_from_standing_play_from_the_avatars_posture() {
 }
 
 #[test]
-fn paw_slide_and_floor_penetration_measure_a_known_glide_and_drop() {
+fn a_known_glide_is_measured_and_a_drop_is_lifted_back_to_the_floor() {
     let m = quadruped::builtin();
     let base = dog();
     let avatar = surface_avatar(m, &base, 1500, 3).unwrap();
     let mut driver = Driver::new(m, &avatar).unwrap();
-    // The whole body glides forward by 0.05 and sinks by 0.03 (root offsets, in the
-    // skeleton's lengths): every planted paw slides by the glide, the body sinks by the
-    // drop, so the two measures stand in the ratio 5 : 3 whatever the units.
+    // The whole body glides forward by 0.05 and drops by 0.03 (root offsets, in
+    // skeleton lengths, scaled by the avatar's scale).
     let text = "duration = 1.0\n[[key]]\ntime = 0.0\n[[key]]\ntime = 1.0\nease = \"linear\"\nroot = [0.05, 0, -0.03]\n";
     let glide =
         motion::Motion::from_toml("glide", text, std::path::Path::new("glide.toml")).unwrap();
-    let q = measure(&mut driver, &glide, 24.0, 48, 500).unwrap();
-    assert!(q.paw_slide > 0.01, "{q:?}");
-    let ratio = q.paw_slide / q.floor_penetration;
+    let joints = smalpets_smal::lbs::rest_joints(m, &base.betas).unwrap();
+    let xs = joints.chunks_exact(3).map(|j| j[0]);
+    let skeleton = xs.clone().fold(f32::MIN, f32::max) - xs.fold(f32::MAX, f32::min);
+    let unit = skeleton * base.scale;
+    // Kept on the floor: the last frame is lifted back up by the whole drop.
+    let kept = glide.frames_on(m, &avatar, 24.0, None).unwrap();
+    let free = glide.frames(m, &base, &Posture::stand(m), 24.0);
+    let lift = kept.last().unwrap().transl[2] - free.last().unwrap().transl[2];
     assert!(
-        (ratio - 5.0 / 3.0).abs() < 0.02,
-        "slide / depth = {ratio}: {q:?}"
+        (lift - 0.03 * unit).abs() < 1e-3 * unit,
+        "lifted {lift}, dropped {}",
+        0.03 * unit
     );
-    assert!(!q.grounded() && q.passes(), "{q:?}");
+    // Every planted paw slides by the whole glide, in body lengths.
+    let q = measure(&mut driver, &glide, 24.0, 48, 500).unwrap();
+    let want = 0.05 * unit / smalpets_smal::mesh_distance::body_length(&avatar.rest_verts);
+    assert!(
+        (q.paw_slide - want).abs() < 0.05 * want,
+        "slide {} for {want}: {q:?}",
+        q.paw_slide
+    );
+    assert!(
+        q.floor_penetration < 1e-4 && !q.grounded() && q.passes(),
+        "{q:?}"
+    );
     // Nodding the head moves no paw and lowers nothing.
     let q = measure(
         &mut driver,

@@ -117,13 +117,12 @@ pub fn load_frames(
             one
         }
     });
-    Ok(Frames::Params(m.frames_n(
+    Ok(Frames::Params(m.frames_on(
         model,
-        &avatar.params,
-        &avatar.posture_on(model),
+        avatar,
         fps,
-        count,
-    )))
+        Some(count),
+    )?))
 }
 
 /// Cameras for `frames`, planned from every frame's body, in the scene of `avatar`.

@@ -96,7 +96,7 @@ fn clip(spec: &str, model: &BodyModel, avatar: &Avatar, a: &Args) -> anyhow::Res
     Ok(Clip {
         name: m.name().to_string(),
         fps: a.fps,
-        frames: m.frames_n(model, &avatar.params, &avatar.posture_on(model), a.fps, n),
+        frames: m.frames_on(model, avatar, a.fps, Some(n))?,
     })
 }
 
