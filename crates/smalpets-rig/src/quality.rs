@@ -23,6 +23,7 @@ use smalpets_smal::mesh_distance::{MeshDistance, body_length};
 use crate::drive::Driver;
 use crate::error::RigError;
 use crate::motion::Motion;
+use crate::motion::ground::{Ground, paw_slide};
 use crate::skinning::FaceSkinning;
 use glam::Vec3;
 use smalpets_smal::BodyModel;
@@ -83,107 +84,14 @@ impl MotionQuality {
 
     /// Whether the motion keeps to the ground: planted paws within [`MAX_PAW_SLIDE`],
     /// the body within [`MAX_PENETRATION`] of the floor. Reported beside
-    /// [`MotionQuality::passes`], not in it, while the library's keyed motions fail it:
-    /// playback keeps the body on the floor ([`crate::motion::Motion::frames_on`]), but
-    /// nothing locks a planted paw yet, and on the built-in dog itself a walk glides its
-    /// planted paws by 0.14 body lengths and `wag_tail`'s hip sway by 0.045.
+    /// [`MotionQuality::passes`], not in it, while some library motions still fail it
+    /// after playback has settled them on the ground ([`crate::motion::ground`]): the
+    /// lock moves the body with the mean of its planted paws, so paws that part ways
+    /// still glide (on the built-in dog `gart_walk`'s by 0.061 body lengths,
+    /// `wag_tail`'s hip sway by 0.023; keyed, its walk glided by 0.14).
     pub fn grounded(&self) -> bool {
         self.paw_slide <= MAX_PAW_SLIDE && self.floor_penetration <= MAX_PENETRATION
     }
-}
-
-/// Where the paws and the floor are, found once per avatar: the vertices each paw
-/// joint dominates (by skinning weight), the scene's up, the rest body's lowest height
-/// (the floor the asset stood on) and the body length.
-struct Ground {
-    paws: Vec<Vec<usize>>,
-    up: Vec3,
-    floor: f32,
-    body: f32,
-}
-
-/// Joints whose vertices are the paws, in SMAL's names.
-const PAW_JOINTS: [&str; 4] = ["LFoot", "RFoot", "LFootBack", "RFootBack"];
-
-/// A paw counts as planted while its lowest point is within this many body lengths of
-/// the floor.
-const PLANTED: f32 = 0.01;
-
-impl Ground {
-    fn new(model: &BodyModel, rest_verts: &[f32], up: Vec3) -> Self {
-        let heights = rest_verts
-            .chunks_exact(3)
-            .map(|v| Vec3::from_slice(v).dot(up));
-        let floor = heights.fold(f32::MAX, f32::min);
-        let paw_of: Vec<Option<usize>> = PAW_JOINTS.iter().map(|n| model.joint_index(n)).collect();
-        let mut paws = vec![Vec::new(); PAW_JOINTS.len()];
-        for v in 0..model.weights.rows() {
-            let dominant = model
-                .weights
-                .row(v)
-                .fold(
-                    (usize::MAX, 0.0),
-                    |b, (j, w)| if w > b.1 { (j, w) } else { b },
-                )
-                .0;
-            if let Some(p) = paw_of.iter().position(|&j| j == Some(dominant)) {
-                paws[p].push(v);
-            }
-        }
-        paws.retain(|p| !p.is_empty());
-        Self {
-            paws,
-            up,
-            floor,
-            body: body_length(rest_verts),
-        }
-    }
-
-    /// Per paw in one posed mesh: its lowest height above the floor (body lengths) and
-    /// its centre on the floor plane.
-    fn paws(&self, verts: &[f32]) -> Vec<(f32, Vec3)> {
-        let at = |v: usize| Vec3::from_slice(&verts[3 * v..3 * v + 3]);
-        self.paws
-            .iter()
-            .map(|p| {
-                let low = p
-                    .iter()
-                    .map(|&v| at(v).dot(self.up))
-                    .fold(f32::MAX, f32::min);
-                let c = p.iter().map(|&v| at(v)).sum::<Vec3>() / p.len() as f32;
-                ((low - self.floor) / self.body, c - c.dot(self.up) * self.up)
-            })
-            .collect()
-    }
-
-    /// How far the lowest point of `verts` is below the floor, body lengths (≥ 0).
-    fn penetration(&self, verts: &[f32]) -> f32 {
-        let low = verts
-            .chunks_exact(3)
-            .map(|v| Vec3::from_slice(v).dot(self.up))
-            .fold(f32::MAX, f32::min);
-        ((self.floor - low) / self.body).max(0.0)
-    }
-}
-
-/// Paw sliding over a sequence of posed meshes: for each paw, over each run of frames
-/// in which it is planted, the farthest its centre moves along the floor from where
-/// it was set down, in body lengths; the worst of all.
-fn paw_slide(ground: &Ground, frames: &[Vec<(f32, Vec3)>]) -> f32 {
-    let mut worst = 0.0f32;
-    for p in 0..ground.paws.len() {
-        let mut down: Option<Vec3> = None;
-        for f in frames {
-            let (h, c) = f[p];
-            if h <= PLANTED {
-                let at = *down.get_or_insert(c);
-                worst = worst.max(c.distance(at) / ground.body);
-            } else {
-                down = None;
-            }
-        }
-    }
-    worst
 }
 
 /// How the baked skinning binds the avatar's Gaussians to the body's parts.

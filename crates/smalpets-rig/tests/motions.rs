@@ -3,6 +3,7 @@
 //! sequence of the LBS meshes drives the Gaussians exactly as the parameters do.
 
 use smalpets_rig::drive::{Driver, surface_avatar};
+use smalpets_rig::motion::ground::{Ground, paw_slide};
 use smalpets_rig::motion::{self, Posture, library};
 use smalpets_rig::quality::{MAX_OFFSET, MAX_STRETCH, MAX_STRETCH_P99, measure};
 use smalpets_rig::sequence::MeshSequence;
@@ -243,39 +244,47 @@ fn clips_keyed_from_standing_play_from_the_avatars_posture() {
 }
 
 #[test]
-fn a_known_glide_is_measured_and_a_drop_is_lifted_back_to_the_floor() {
+fn a_known_glide_and_drop_are_measured_and_playback_undoes_both() {
     let m = quadruped::builtin();
     let base = dog();
     let avatar = surface_avatar(m, &base, 1500, 3).unwrap();
-    let mut driver = Driver::new(m, &avatar).unwrap();
     // The whole body glides forward by 0.05 and drops by 0.03 (root offsets, in
-    // skeleton lengths, scaled by the avatar's scale).
+    // skeleton lengths, scaled by the avatar's scale), every paw planted throughout.
     let text = "duration = 1.0\n[[key]]\ntime = 0.0\n[[key]]\ntime = 1.0\nease = \"linear\"\nroot = [0.05, 0, -0.03]\n";
     let glide =
         motion::Motion::from_toml("glide", text, std::path::Path::new("glide.toml")).unwrap();
     let joints = smalpets_smal::lbs::rest_joints(m, &base.betas).unwrap();
     let xs = joints.chunks_exact(3).map(|j| j[0]);
-    let skeleton = xs.clone().fold(f32::MIN, f32::max) - xs.fold(f32::MAX, f32::min);
-    let unit = skeleton * base.scale;
-    // Kept on the floor: the last frame is lifted back up by the whole drop.
-    let kept = glide.frames_on(m, &avatar, 24.0, None).unwrap();
-    let free = glide.frames(m, &base, &Posture::stand(m), 24.0);
-    let lift = kept.last().unwrap().transl[2] - free.last().unwrap().transl[2];
+    let unit = (xs.clone().fold(f32::MIN, f32::max) - xs.fold(f32::MAX, f32::min)) * base.scale;
+    let length = smalpets_smal::mesh_distance::body_length(&avatar.rest_verts);
+    // As keyed: the measures see the whole glide and the whole drop, in body lengths.
+    let ground = Ground::new(m, &avatar.rest_verts, glam::Vec3::from(avatar.up));
+    let keyed = glide.frames(m, &base, &Posture::stand(m), 24.0);
+    let mut lbs = Lbs::new();
+    let paws: Vec<_> = keyed
+        .iter()
+        .map(|f| ground.paws(&lbs.forward(m, f).unwrap().verts))
+        .collect();
+    let slide = paw_slide(&ground, &paws);
+    let depth = ground.penetration(&lbs.forward(m, keyed.last().unwrap()).unwrap().verts);
+    let (want_slide, want_depth) = (0.05 * unit / length, 0.03 * unit / length);
     assert!(
-        (lift - 0.03 * unit).abs() < 1e-3 * unit,
-        "lifted {lift}, dropped {}",
-        0.03 * unit
+        (slide - want_slide).abs() < 0.05 * want_slide,
+        "slide {slide}, want {want_slide}"
     );
-    // Every planted paw slides by the whole glide, in body lengths.
+    assert!(
+        (depth - want_depth).abs() < 0.05 * want_depth,
+        "depth {depth}, want {want_depth}"
+    );
+    // Played on the ground: planted paws hold the body where it stood, the floor holds
+    // it up, so the glide and the drop are both undone.
+    let played = glide.frames_on(m, &avatar, 24.0, None).unwrap();
+    let moved = glam::Vec3::from(played.last().unwrap().transl) - glam::Vec3::from(base.transl);
+    assert!(moved.length() < 1e-3 * unit, "the body moved {moved}");
+    let mut driver = Driver::new(m, &avatar).unwrap();
     let q = measure(&mut driver, &glide, 24.0, 48, 500).unwrap();
-    let want = 0.05 * unit / smalpets_smal::mesh_distance::body_length(&avatar.rest_verts);
     assert!(
-        (q.paw_slide - want).abs() < 0.05 * want,
-        "slide {} for {want}: {q:?}",
-        q.paw_slide
-    );
-    assert!(
-        q.floor_penetration < 1e-4 && !q.grounded() && q.passes(),
+        q.paw_slide < 1e-3 && q.floor_penetration < 1e-4 && q.grounded(),
         "{q:?}"
     );
     // Nodding the head moves no paw and lowers nothing.

@@ -27,6 +27,7 @@
 
 pub mod clip;
 pub mod gait;
+pub mod ground;
 mod library;
 pub mod posture;
 
@@ -202,11 +203,8 @@ impl Motion {
     }
 
     /// `n` frames (one play for `None`) of the motion on `avatar`: on top of its fitted
-    /// parameters, from its posture, and kept on its floor. Where a frame would put any
-    /// of the body below the rest body's lowest point along the scene's up, the body is
-    /// lifted to it: keyed root offsets are in skeleton lengths and know nothing of the
-    /// body's legs (the built-in dog's `sit` sank its haunches 0.10 body lengths into
-    /// the floor, the Fox's 0.20). Never lowered: a jump stays in the air.
+    /// parameters, from its posture, and kept on its ground ([`ground::settle`]: no
+    /// frame sinks the body below its floor, planted paws stay where they were set down).
     pub fn frames_on(
         &self,
         model: &BodyModel,
@@ -217,22 +215,8 @@ impl Motion {
         let posture = avatar.posture_on(model);
         let n = n.unwrap_or_else(|| self.frame_count(fps));
         let mut frames = self.frames_n(model, &avatar.params, &posture, fps, n);
-        let up = Vec3::from(avatar.up);
-        let lowest = |verts: &[f32]| {
-            verts
-                .chunks_exact(3)
-                .map(|v| Vec3::from_slice(v).dot(up))
-                .fold(f32::MAX, f32::min)
-        };
-        let floor = lowest(&avatar.rest_verts);
-        let mut lbs = smalpets_smal::Lbs::new();
-        for f in &mut frames {
-            let sink = floor - lowest(&lbs.forward(model, f)?.verts);
-            if sink > 0.0 {
-                let t = Vec3::from(f.transl) + sink * up;
-                f.transl = t.to_array();
-            }
-        }
+        let ground = ground::Ground::new(model, &avatar.rest_verts, Vec3::from(avatar.up));
+        ground::settle(&mut frames, model, &ground)?;
         Ok(frames)
     }
 

@@ -73,8 +73,12 @@ pub fn plan(
     let n = bodies.len();
     let mode = match mode {
         CameraMode::Auto => {
+            // Along the ground: a body sitting down lowers its root, it does not go away.
             let travel = match (roots.first(), roots.last()) {
-                (Some(a), Some(b)) => a.distance(*b),
+                (Some(a), Some(b)) => {
+                    let d = *b - *a;
+                    (d - d.dot(up) * up).length()
+                }
                 _ => 0.0,
             };
             let (lo, hi) = bodies.first().into_iter().flatten().fold(
