@@ -333,6 +333,18 @@ mod tests {
     }
 
     #[test]
+    fn a_folder_is_swept_once_per_process_not_on_every_write() {
+        let dir = tempfile::tempdir().unwrap();
+        write_atomic(dir.path().join("a.txt"), b"1").unwrap();
+        let stale = dir
+            .path()
+            .join(format!(".smalpets-4194305-{}-AbC123.tmp", host()));
+        std::fs::write(&stale, b"half").unwrap();
+        write_atomic(dir.path().join("b.txt"), b"2").unwrap();
+        assert!(stale.exists(), "the second write swept the folder again");
+    }
+
+    #[test]
     fn temporary_names_name_their_owner() {
         let host = host();
         let name = format!("{}AbC123", temp_prefix());
