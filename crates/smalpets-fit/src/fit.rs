@@ -115,7 +115,7 @@ struct Checkpoint {
 }
 
 /// A checkpoint file is one text line, `FORMAT stage=N`, that `head -1` reads, then the
-/// [`Checkpoint`] in postcard: the state is tens of millions of floats, which JSON
+/// fit state (`Checkpoint`) in postcard: the state is tens of millions of floats, which JSON
 /// wrote at 10x the time and 3x the size.
 pub const CHECKPOINT_FORMAT: &str = "smalpets-fit-checkpoint-4";
 
