@@ -187,6 +187,15 @@ pub fn check_report(check: &[MotionQuality]) -> serde_json::Value {
     })
 }
 
+/// The names of the motions in `check` that exceed the skinning bounds.
+pub fn failing(check: &[MotionQuality]) -> Vec<&str> {
+    check
+        .iter()
+        .filter(|q| !q.passes())
+        .map(|q| q.motion.as_str())
+        .collect()
+}
+
 /// Every motion of the library, measured on the driver's avatar.
 pub fn check_library(driver: &mut Driver<'_>) -> Result<Vec<MotionQuality>, RigError> {
     crate::motion::library()

@@ -34,12 +34,17 @@ const PAW_JOINTS: [&str; 4] = ["LFoot", "RFoot", "LFootBack", "RFootBack"];
 /// the floor.
 const PLANTED: f32 = 0.01;
 
+/// The lowest height of flat `verts` (`V × 3`) along `up`.
+fn lowest(verts: &[f32], up: Vec3) -> f32 {
+    verts
+        .chunks_exact(3)
+        .map(|v| Vec3::from_slice(v).dot(up))
+        .fold(f32::MAX, f32::min)
+}
+
 impl Ground {
     pub fn new(model: &BodyModel, rest_verts: &[f32], up: Vec3) -> Self {
-        let heights = rest_verts
-            .chunks_exact(3)
-            .map(|v| Vec3::from_slice(v).dot(up));
-        let floor = heights.fold(f32::MAX, f32::min);
+        let floor = lowest(rest_verts, up);
         let paw_of: Vec<Option<usize>> = PAW_JOINTS.iter().map(|n| model.joint_index(n)).collect();
         let mut paws = vec![Vec::new(); PAW_JOINTS.len()];
         for v in 0..model.weights.rows() {
@@ -83,11 +88,7 @@ impl Ground {
 
     /// How far the lowest point of `verts` is below the floor, body lengths (≥ 0).
     pub fn penetration(&self, verts: &[f32]) -> f32 {
-        let low = verts
-            .chunks_exact(3)
-            .map(|v| Vec3::from_slice(v).dot(self.up))
-            .fold(f32::MAX, f32::min);
-        ((self.floor - low) / self.body).max(0.0)
+        ((self.floor - lowest(verts, self.up)) / self.body).max(0.0)
     }
 }
 
@@ -125,11 +126,10 @@ pub fn settle(
         let mut t = Vec3::from(f.transl) + shift;
         f.transl = t.to_array();
         let verts = &lbs.forward(model, f)?.verts;
-        let sink = ground.penetration(verts) * ground.body;
+        let depth = ground.penetration(verts);
         let mut paws = ground.paws(verts);
-        let lift = sink * ground.up;
         for p in &mut paws {
-            p.0 += sink / ground.body;
+            p.0 += depth;
         }
         // The mean glide of the paws planted then and now.
         let glide = before.as_ref().map_or(Vec3::ZERO, |b| {
@@ -146,7 +146,7 @@ pub fn settle(
             }
         });
         shift -= glide;
-        t += lift - glide;
+        t += depth * ground.body * ground.up - glide;
         f.transl = t.to_array();
         for p in &mut paws {
             p.1 -= glide;

@@ -312,11 +312,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let mut driver = smalpets_rig::drive::Driver::new(&model, &avatar)?;
     // The guard is part of the fit: an avatar whose motions tear is not a finished one.
     let check = smalpets_rig::quality::check_library(&mut driver)?;
-    let failing: Vec<&str> = check
-        .iter()
-        .filter(|q| !q.passes())
-        .map(|q| q.motion.as_str())
-        .collect();
+    let failing = smalpets_rig::quality::failing(&check);
     report["animation_check"] = smalpets_rig::quality::check_report(&check);
     let poor_fit = reg.poor_fit || !failing.is_empty();
     report["poor_fit"] = json!(poor_fit);

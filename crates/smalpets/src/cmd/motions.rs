@@ -9,7 +9,7 @@ use smalpets_rig::drive::Driver;
 use smalpets_rig::motion::{MotionKind, library};
 use smalpets_rig::quality::{
     CHECK_FPS, MAX_OFFSET, MAX_PAW_SLIDE, MAX_PENETRATION, MAX_STRETCH, MAX_STRETCH_P99,
-    check_library, check_report,
+    check_library, check_report, failing,
 };
 
 use super::animate::open_avatar;
@@ -112,11 +112,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             "drift: change of a Gaussian's distance to the posed body surface, in body lengths (bound {MAX_OFFSET}); stretch: scale factor (bounds {MAX_STRETCH} worst, {MAX_STRETCH_P99} p99); paw slide: farthest a planted paw glides (bound {MAX_PAW_SLIDE}); sinks: depth below the floor (bound {MAX_PENETRATION}), both in body lengths, reported, not yet enforced; @: frame at {CHECK_FPS} fps"
         );
     }
-    let failed: Vec<&str> = check
-        .iter()
-        .filter(|q| !q.passes())
-        .map(|q| q.motion.as_str())
-        .collect();
+    let failed = failing(&check);
     if !failed.is_empty() {
         bail!(
             "{}: motions {} exceed the quality bounds",
