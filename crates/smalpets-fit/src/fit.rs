@@ -15,6 +15,7 @@ use smalpets_splat::Gaussians;
 use crate::body::Body;
 use crate::body_fit::OutlineTerm;
 use crate::data::TrainData;
+use crate::hug::HugReport;
 use crate::options::FitOptions;
 use crate::photo_step::{PhotoStep, Quality};
 use crate::register::{Registration, StartPose, register, register_known, silhouette_iou};
@@ -56,7 +57,9 @@ pub struct FitReport {
     pub registration: Registration,
     pub stage1: StageReport,
     pub stage2: StageReport,
-    /// Silhouette IoU of the final body on the held-out views.
+    /// The body drawn onto the Stage II Gaussians ([`crate::hug`]).
+    pub hug: HugReport,
+    /// Silhouette IoU of the final (hugged) body on the held-out views.
     pub final_body_iou: f32,
 }
 
@@ -117,7 +120,7 @@ struct Checkpoint {
 /// A checkpoint file is one text line, `FORMAT stage=N`, that `head -1` reads, then the
 /// fit state (`Checkpoint`) in postcard: the state is tens of millions of floats, which JSON
 /// wrote at 10x the time and 3x the size.
-pub const CHECKPOINT_FORMAT: &str = "smalpets-fit-checkpoint-4";
+pub const CHECKPOINT_FORMAT: &str = "smalpets-fit-checkpoint-5";
 
 impl StageState {
     fn number(&self) -> u8 {
@@ -446,10 +449,28 @@ pub fn fit_from(
         heldout: q2,
         curve,
     };
-    let verts = body.forward()?.to_vec();
+    // A body given as known (the photo path's) stays as given, as it did in both stages.
+    let mut params = body.params.clone();
+    let hug = if body.learn_shape {
+        crate::hug::hug(model, &mut params, &g2, &opts.hug)?
+    } else {
+        crate::hug::hug(
+            model,
+            &mut params,
+            &g2,
+            &crate::hug::HugOptions {
+                iters: 0,
+                ..opts.hug
+            },
+        )?
+    };
+    let verts = smalpets_smal::Lbs::new()
+        .forward(model, &params)?
+        .verts
+        .clone();
     let final_body_iou = silhouette_iou(model, &verts, data);
     Ok(FitOutcome {
-        params: body.params.clone(),
+        params,
         verts,
         stage1: g1,
         stage2: g2,
@@ -457,6 +478,7 @@ pub fn fit_from(
             registration,
             stage1: stage1_report,
             stage2: stage2_report,
+            hug,
             final_body_iou,
         },
     })

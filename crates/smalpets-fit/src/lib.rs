@@ -15,6 +15,7 @@
 //! - [`image_loss`]: the photometric loss L_rgb = (1−λ)·L1 + λ·(1−SSIM) with its
 //!   gradient, and PSNR/SSIM for reports.
 //! - [`densify`]: 3DGS adaptive density control (clone, split, prune, opacity reset).
+//! - [`hug`]: after Stage II, the body's offsets drawn onto the Gaussians it will carry.
 //! - [`splat_reg`]: opacity, opacity-entropy and scale regularisers on the Gaussians.
 //! - [`options`]: every weight, learning rate and schedule, and the fast/default/paper presets.
 
@@ -24,6 +25,7 @@ pub mod bound;
 pub mod data;
 pub mod densify;
 pub mod fit;
+pub mod hug;
 pub mod hull;
 pub mod image_loss;
 pub mod options;

@@ -8,6 +8,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::densify::DensifyOptions;
+use crate::hug::HugOptions;
 use crate::register::RegistrationOptions;
 
 /// A named schedule.
@@ -145,6 +146,9 @@ pub struct FitOptions {
     pub pose_subset: Vec<usize>,
     /// Faces each Gaussian follows when skinning is baked (the paper's K).
     pub skinning_k: usize,
+    /// The body drawn onto the Stage II Gaussians before the skinning is baked.
+    #[serde(default)]
+    pub hug: HugOptions,
     pub lr: LearningRates,
     pub weights: LossWeights,
     /// Seed of every random choice (view order, initialisation, densification).
@@ -175,6 +179,7 @@ impl FitOptions {
             views_oversample: 2,
             pose_subset: (7..=14).chain(17..=24).chain([32]).collect(),
             skinning_k: 10,
+            hug: HugOptions::default(),
             lr: LearningRates::default(),
             weights: LossWeights::default(),
             seed: 0,
@@ -276,6 +281,13 @@ impl FitOptions {
                 &format!("joint indices 0 to {} of the body model", joints.max(1) - 1),
             );
         }
+        let h = &self.hug;
+        c.count("hug.iters", h.iters, 0, 10_000);
+        c.within("hug.step", h.step, 0.0, 1.0);
+        c.count("hug.smooth", h.smooth, 0, 100);
+        c.non_negative("hug.reach", h.reach);
+        c.count("hug.sample", h.sample, 1, 100_000_000);
+        c.positive("hug.soft", h.soft);
         let d = &self.densify;
         c.positive("densify.grad_threshold", d.grad_threshold);
         c.within(

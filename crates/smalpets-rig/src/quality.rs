@@ -84,11 +84,11 @@ impl MotionQuality {
 
     /// Whether the motion keeps to the ground: planted paws within [`MAX_PAW_SLIDE`],
     /// the body within [`MAX_PENETRATION`] of the floor. Reported beside
-    /// [`MotionQuality::passes`], not in it, while some library motions still fail it
-    /// after playback has settled them on the ground ([`crate::motion::ground`]): the
-    /// lock moves the body with the mean of its planted paws, so paws that part ways
-    /// still glide (on the built-in dog `gart_walk`'s by 0.061 body lengths,
-    /// `wag_tail`'s hip sway by 0.023; keyed, its walk glided by 0.14).
+    /// [`MotionQuality::passes`], not in it: playback settles every frame on the floor
+    /// and each planted paw's leg holds it where it was set down
+    /// ([`crate::motion::ground`]), which keeps every motion of the nine test fits but
+    /// one within both bounds, but `gart_walk` on a surface-sampled built-in dog still
+    /// slides a paw by 0.055 body lengths.
     pub fn grounded(&self) -> bool {
         self.paw_slide <= MAX_PAW_SLIDE && self.floor_penetration <= MAX_PENETRATION
     }

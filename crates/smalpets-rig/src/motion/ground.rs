@@ -8,10 +8,14 @@
 //! below the floor (never lowers one: a jump stays in the air), then moves the body
 //! back by the mean glide of the paws that were planted on the frame before and still
 //! are, so that they stay put and the body travels over them, as an animal walks.
+//! What the mean leaves (paws that part ways: a keyed stride longer on one side, a hip
+//! sway) each leg takes up itself: its shoulder and elbow (hip and knee) turn by the
+//! least rotations (damped least squares on their linearisation) that carry its paw
+//! back onto the spot it was set down on, at the height it was set down at.
 //! The floor is the rest body's lowest point along the scene's up: where the fitted
 //! animal stood, sat or lay.
 
-use glam::Vec3;
+use glam::{Mat3, Quat, Vec3};
 use smalpets_smal::mesh_distance::body_length;
 use smalpets_smal::{BodyModel, BodyParams, Lbs};
 
@@ -22,13 +26,23 @@ use crate::error::RigError;
 /// (the floor the asset stood on) and the body length.
 pub struct Ground {
     paws: Vec<Vec<usize>>,
+    /// Per paw, its joint and the top and middle joints of its leg (shoulder and
+    /// elbow, hip and knee), which carry it.
+    legs: Vec<(usize, Option<(usize, usize)>)>,
     up: Vec3,
     floor: f32,
     body: f32,
 }
 
-/// Joints whose vertices are the paws, in SMAL's names.
+/// Joints whose vertices are the paws, in SMAL's names, and the top joints of their
+/// legs.
 const PAW_JOINTS: [&str; 4] = ["LFoot", "RFoot", "LFootBack", "RFootBack"];
+const LEG_JOINTS: [[&str; 2]; 4] = [
+    ["LLeg1", "LLeg2"],
+    ["RLeg1", "RLeg2"],
+    ["LLegBack1", "LLegBack2"],
+    ["RLegBack1", "RLegBack2"],
+];
 
 /// A paw counts as planted while its lowest point is within this many body lengths of
 /// the floor.
@@ -60,9 +74,18 @@ impl Ground {
                 paws[p].push(v);
             }
         }
-        paws.retain(|p| !p.is_empty());
+        let (paws, legs) = paws
+            .into_iter()
+            .zip(paw_of.iter().zip(LEG_JOINTS))
+            .filter_map(|(p, (j, leg))| Some((p, (*j)?, leg)).filter(|x| !x.0.is_empty()))
+            .map(|(p, j, [top, mid])| {
+                let chain = model.joint_index(top).zip(model.joint_index(mid));
+                (p, (j, chain))
+            })
+            .unzip();
         Self {
             paws,
+            legs,
             up,
             floor,
             body: body_length(rest_verts),
@@ -122,6 +145,7 @@ pub fn settle(
     let mut lbs = Lbs::new();
     let mut before: Option<Vec<(f32, Vec3)>> = None;
     let mut shift = Vec3::ZERO;
+    let planted = |a: &(f32, Vec3), n: &(f32, Vec3)| a.0 <= PLANTED && n.0 <= PLANTED;
     for f in frames.iter_mut() {
         let mut t = Vec3::from(f.transl) + shift;
         f.transl = t.to_array();
@@ -133,25 +157,92 @@ pub fn settle(
         }
         // The mean glide of the paws planted then and now.
         let glide = before.as_ref().map_or(Vec3::ZERO, |b| {
-            let planted: Vec<Vec3> = b
+            let glides: Vec<Vec3> = b
                 .iter()
                 .zip(&paws)
-                .filter(|(a, n)| a.0 <= PLANTED && n.0 <= PLANTED)
+                .filter(|(a, n)| planted(a, n))
                 .map(|(a, n)| n.1 - a.1)
                 .collect();
-            if planted.is_empty() {
+            if glides.is_empty() {
                 Vec3::ZERO
             } else {
-                planted.iter().sum::<Vec3>() / planted.len() as f32
+                glides.iter().sum::<Vec3>() / glides.len() as f32
             }
         });
         shift -= glide;
         t += depth * ground.body * ground.up - glide;
         f.transl = t.to_array();
-        for p in &mut paws {
-            p.1 -= glide;
+        if let Some(b) = &before {
+            // Each planted paw's own glide, taken up by its leg.
+            for _ in 0..LOCK_ROUNDS {
+                let posed = lbs.forward(model, f)?;
+                let now = ground.paws(&posed.verts);
+                let joints = posed.joints.clone();
+                for (p, (a, &(paw, leg))) in b.iter().zip(&ground.legs).enumerate() {
+                    if let (Some(leg), true) = (leg, planted(a, &paws[p])) {
+                        let by = a.1 - now[p].1 + (a.0 - now[p].0) * ground.body * ground.up;
+                        reach(f, model, &joints, leg, paw, by);
+                    }
+                }
+            }
         }
-        before = Some(paws);
+        // Where the paws ended, with the body now on the floor.
+        before = Some(ground.paws(&lbs.forward(model, f)?.verts));
     }
     Ok(())
+}
+
+/// Rounds of the per-leg lock per frame (each poses the body once).
+const LOCK_ROUNDS: usize = 2;
+
+/// Turns the leg joints `(top, mid)` of `f` by the least rotations (about their own
+/// positions, damped least squares on the linearisation) that move joint `paw` by `by`
+/// (world units), given the posed `joints` of `f`.
+fn reach(
+    f: &mut BodyParams,
+    model: &BodyModel,
+    joints: &[f32],
+    (top, mid): (usize, usize),
+    paw: usize,
+    by: Vec3,
+) {
+    let at = |j: usize| Vec3::from_slice(&joints[3 * j..3 * j + 3]);
+    let (rt, rm) = (at(paw) - at(top), at(paw) - at(mid));
+    if by.length_squared() < 1e-16 || rt.length_squared() < 1e-12 {
+        return;
+    }
+    // A rotation ω at joint j moves the paw by ω × r_j: the Jacobian is [−[r_t]×, −[r_m]×],
+    // so J Jᵀ = Σ (‖r‖² I − r rᵀ), and the least-norm step is ω_j = r_j × y with
+    // (J Jᵀ + λI) y = by.
+    let gram = |r: Vec3| Mat3::from_diagonal(Vec3::splat(r.length_squared())) - outer(r, r);
+    let damping = 1e-3 * rt.length_squared();
+    let m = gram(rt) + gram(rm) + Mat3::from_diagonal(Vec3::splat(damping));
+    if m.determinant().abs() < 1e-20 {
+        return;
+    }
+    let y = m.inverse() * by;
+    let (wt, wm) = (rt.cross(y), rm.cross(y));
+    let local = |f: &BodyParams, j: usize| {
+        Quat::from_scaled_axis(Vec3::from_slice(&f.pose[3 * j..3 * j + 3]))
+    };
+    // The world rotation of joint j's parent: the global orientation, then the chain.
+    let parent_of = |f: &BodyParams, j: usize| {
+        let mut q = Quat::IDENTITY;
+        let mut k = model.parents[j];
+        while k >= 0 {
+            q = local(f, k as usize) * q;
+            k = model.parents[k as usize];
+        }
+        Quat::from_scaled_axis(Vec3::from_array(f.global_orient)) * q
+    };
+    for (j, w) in [(top, wt), (mid, wm)] {
+        let parent = parent_of(f, j);
+        let turn = Quat::from_scaled_axis(parent.inverse() * w);
+        let r = (turn * local(f, j)).normalize().to_scaled_axis();
+        f.pose[3 * j..3 * j + 3].copy_from_slice(&r.to_array());
+    }
+}
+
+fn outer(a: Vec3, b: Vec3) -> Mat3 {
+    Mat3::from_cols(a * b.x, a * b.y, a * b.z)
 }

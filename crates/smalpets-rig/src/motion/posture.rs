@@ -14,7 +14,7 @@
 //! its `give_paw` only lifts the paw, and a lying avatar's `sit` rises to sitting.
 
 use glam::{Quat, Vec3};
-use smalpets_smal::{BodyModel, BodyParams};
+use smalpets_smal::{BodyModel, BodyParams, Lbs};
 
 /// The postures, in the order an asset's registration tries them: image-to-3D models
 /// are fed walking animals as often as standing ones (a mid-stride body explains
@@ -76,6 +76,118 @@ impl Posture {
     }
 }
 
+/// Below this height above the body's lowest point, in leg lengths, hips and shoulders
+/// count as lowered: the built-in dog holds them at 1.03–1.07 standing (the paw's
+/// thickness below its joint) and at 0.50 lying.
+pub const LOWERED: f32 = 0.75;
+
+/// Above this rise of the line from the hips to the shoulders (radians, about 17°) a
+/// body counts as sitting: the built-in dog's `sit` rises 0.52, standing and lying
+/// bodies stay level.
+pub const SITTING_PITCH: f32 = 0.3;
+
+/// How high a fitted body holds its hips and shoulders above its lowest point, each in
+/// leg lengths (the bones from the hip or shoulder to the paw, left and right averaged).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Stance {
+    pub hips: f32,
+    pub shoulders: f32,
+    /// How far the line from the hips to the shoulders rises above the floor, radians.
+    pub pitch: f32,
+}
+
+/// Hip and shoulder heights of the body `params` poses, along the scene's `up`; None
+/// when the model lacks the SMAL leg joints.
+pub fn stance(model: &BodyModel, params: &BodyParams, up: Vec3) -> Option<Stance> {
+    let mut lbs = Lbs::new();
+    let posed = lbs.forward(model, params).ok()?;
+    let up = up.normalize_or_zero();
+    let floor = posed
+        .verts
+        .chunks_exact(3)
+        .map(|v| Vec3::from_slice(v).dot(up))
+        .fold(f32::INFINITY, f32::min);
+    let joint = |js: &[f32], name: &str| {
+        let j = model.joint_index(name)?;
+        Some(Vec3::from_slice(&js[3 * j..3 * j + 3]))
+    };
+    let height = |chains: [[&str; 4]; 2]| -> Option<f32> {
+        let mut sum = 0.0;
+        for chain in chains {
+            let mut length = 0.0;
+            for pair in chain.windows(2) {
+                length += (joint(&posed.rest_joints, pair[0])?
+                    - joint(&posed.rest_joints, pair[1])?)
+                .length();
+            }
+            let top = joint(&posed.joints, chain[0])?.dot(up) - floor;
+            sum += top / (params.scale * length).max(1e-9);
+        }
+        Some(sum / 2.0)
+    };
+    let mid = |a: &str, b: &str| Some((joint(&posed.joints, a)? + joint(&posed.joints, b)?) / 2.0);
+    let spine = (mid("LLeg1", "RLeg1")? - mid("LLegBack1", "RLegBack1")?).normalize_or_zero();
+    Some(Stance {
+        pitch: spine.dot(up).clamp(-1.0, 1.0).asin(),
+        hips: height([
+            ["LLegBack1", "LLegBack2", "LLegBack3", "LFootBack"],
+            ["RLegBack1", "RLegBack2", "RLegBack3", "RFootBack"],
+        ])?,
+        shoulders: height([
+            ["LLeg1", "LLeg2", "LLeg3", "LFoot"],
+            ["RLeg1", "RLeg2", "RLeg3", "RFoot"],
+        ])?,
+    })
+}
+
+/// The posture a fitted body is in, read off its geometry rather than its joint
+/// angles: a body registered from the lying start can unfold its legs into a walking
+/// animal's outlines through bends no walking animal has, and is still nearest to
+/// lying by angle. A body whose back rises by [`SITTING_PITCH`] is sitting, one whose
+/// hips and shoulders are both lowered ([`LOWERED`]) lying; a body on its legs is
+/// `walk` or `stand`, whichever its legs are nearer to by joint rotation. None when
+/// the model lacks the SMAL leg joints.
+pub fn classify(model: &BodyModel, params: &BodyParams, up: Vec3) -> Option<&'static str> {
+    let s = stance(model, params, up)?;
+    if s.pitch > SITTING_PITCH {
+        return Some("sit");
+    }
+    if s.hips < LOWERED && s.shoulders < LOWERED {
+        return Some("lie_down");
+    }
+    let legs: Vec<usize> = ["Leg", "LegBack", "Foot", "FootBack"]
+        .iter()
+        .flat_map(|part| ["L", "R"].map(|side| format!("{side}{part}")))
+        .flat_map(|stem| {
+            (0..4).map(move |k| {
+                if k == 0 {
+                    stem.clone()
+                } else {
+                    format!("{stem}{k}")
+                }
+            })
+        })
+        .filter_map(|name| model.joint_index(&name))
+        .collect();
+    let away = |name: &str| -> f32 {
+        let target = Posture::named(model, name)
+            .map(|p| p.rotations)
+            .unwrap_or_default();
+        legs.iter()
+            .filter_map(|&j| {
+                let q =
+                    Quat::from_scaled_axis(Vec3::from_slice(params.pose.get(3 * j..3 * j + 3)?));
+                Some(q.angle_between(*target.get(j)?).powi(2))
+            })
+            .sum()
+    };
+    Some(if away("walk") < away("stand") {
+        "walk"
+    } else {
+        "stand"
+    })
+}
+
 /// θ of the posture called `name` on `model`: where a fit starts.
 pub fn start_pose(model: &BodyModel, name: &str) -> Option<Vec<f32>> {
     Posture::named(model, name).map(|p| p.pose())
@@ -97,6 +209,25 @@ mod tests {
         assert!(sit.rotations[knee].angle_between(Quat::IDENTITY) > 1.0);
         for name in POSTURES {
             assert_eq!(start_pose(m, name).unwrap().len(), 3 * m.num_joints());
+        }
+    }
+
+    #[test]
+    fn a_body_is_classified_by_where_it_holds_its_hips_and_shoulders() {
+        let m = smalpets_smal::quadruped::builtin();
+        for name in POSTURES {
+            // Each posture, turned on its side and scaled, with the scene's up turned
+            // with it: the heights are measured along the scene's up, in leg lengths.
+            let turn = Quat::from_rotation_x(std::f32::consts::FRAC_PI_2);
+            let params = BodyParams {
+                pose: start_pose(m, name).unwrap(),
+                global_orient: turn.to_scaled_axis().to_array(),
+                scale: 2.5,
+                ..BodyParams::zeros(m)
+            };
+            let up = turn * Vec3::Z;
+            let s = stance(m, &params, up).unwrap();
+            assert_eq!(classify(m, &params, up), Some(name), "{name}: {s:?}");
         }
     }
 }

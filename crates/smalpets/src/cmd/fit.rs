@@ -20,7 +20,7 @@ use smalpets_fit::options::{FitOptions, Preset};
 use smalpets_fit::register::StartPose;
 use smalpets_raster::{Rasterizer, RenderOptions};
 use smalpets_rig::avatar::{Avatar, ModelId};
-use smalpets_rig::motion::{POSTURES, start_pose};
+use smalpets_rig::motion::{POSTURES, posture, start_pose};
 use smalpets_rig::skinning::FaceSkinning;
 use smalpets_splat::Gaussians;
 
@@ -252,6 +252,14 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         );
     }
 
+    let hug = &out.report.hug;
+    if !a.quiet && hug.iters > 0 {
+        eprintln!(
+            "body drawn onto the Gaussians: {:.1}% of them farther than 0.02 body lengths, {:.1}% before",
+            100.0 * hug.beyond_002_after,
+            100.0 * hug.beyond_002_before,
+        );
+    }
     let skinning = FaceSkinning::bake(&out.verts, &model.faces, &out.stage2, opts.skinning_k);
     let binding = smalpets_rig::quality::binding_report(
         &skinning,
@@ -279,8 +287,24 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             "stage2": out.report.stage2,
         },
         "final_body_iou": out.report.final_body_iou,
+        "hug": out.report.hug,
         "binding": binding,
         "options": opts,
+    });
+    // What the fitted body is doing, read off its geometry (a body started lying can
+    // end walking); the start pose where the model lacks the leg joints to tell.
+    let up = ds.up();
+    let posture = match posture::classify(&model, &out.params, up) {
+        Some(p) => p.to_string(),
+        None => match &photo {
+            Some(p) => p.posture.clone(),
+            None if POSTURES.contains(&reg.pose.as_str()) => reg.pose.clone(),
+            None => "stand".into(),
+        },
+    };
+    report["posture"] = json!({
+        "name": posture,
+        "stance": posture::stance(&model, &out.params, up),
     });
     let avatar = Avatar {
         model: ModelId::of(&model),
@@ -289,12 +313,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         faces: model.faces.clone(),
         gaussians: out.stage2.clone(),
         skinning,
-        up: ds.up().to_array(),
-        posture: match &photo {
-            Some(p) => p.posture.clone(),
-            None if POSTURES.contains(&reg.pose.as_str()) => reg.pose.clone(),
-            None => "stand".into(),
-        },
+        up: up.to_array(),
+        posture: posture.clone(),
         provenance: json!({ "input": input, "preset": opts.preset, "seed": opts.seed }).to_string(),
     };
     avatar.save(&root.join("avatar.safetensors"))?;
