@@ -451,19 +451,12 @@ pub fn fit_from(
     };
     // A body given as known (the photo path's) stays as given, as it did in both stages.
     let mut params = body.params.clone();
-    let hug = if body.learn_shape {
-        crate::hug::hug(model, &mut params, &g2, &opts.hug)?
-    } else {
-        crate::hug::hug(
-            model,
-            &mut params,
-            &g2,
-            &crate::hug::HugOptions {
-                iters: 0,
-                ..opts.hug
-            },
-        )?
+    let rounds = if body.learn_shape { opts.hug.iters } else { 0 };
+    let hug_opts = crate::hug::HugOptions {
+        iters: rounds,
+        ..opts.hug
     };
+    let hug = crate::hug::hug(model, &mut params, &g2, &hug_opts)?;
     let verts = smalpets_smal::Lbs::new()
         .forward(model, &params)?
         .verts

@@ -71,13 +71,17 @@ fn one() -> f32 {
     1.0
 }
 
-/// A leg's joints (SMAL names), outermost first, and its phase.
-struct Leg {
-    joints: [&'static str; 4],
-    front: bool,
+/// A leg's joints (SMAL names), from the body out to the paw, and whether it is a
+/// front leg.
+pub(crate) struct Leg {
+    pub(crate) joints: [&'static str; 4],
+    pub(crate) front: bool,
 }
 
-const LEGS: [Leg; 4] = [
+/// The four legs: the gaits swing them, the ground lock turns them
+/// ([`super::ground`]), a fitted body's posture is read off their heights
+/// ([`super::posture`]).
+pub(crate) const LEGS: [Leg; 4] = [
     Leg {
         joints: ["LLegBack1", "LLegBack2", "LLegBack3", "LFootBack"],
         front: false,

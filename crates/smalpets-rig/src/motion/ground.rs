@@ -19,6 +19,7 @@ use glam::{Mat3, Quat, Vec3};
 use smalpets_smal::mesh_distance::body_length;
 use smalpets_smal::{BodyModel, BodyParams, Lbs};
 
+use super::gait::LEGS;
 use crate::error::RigError;
 
 /// Where the paws and the floor are, found once per avatar: the vertices each paw
@@ -33,16 +34,6 @@ pub struct Ground {
     floor: f32,
     body: f32,
 }
-
-/// Joints whose vertices are the paws, in SMAL's names, and the top joints of their
-/// legs.
-const PAW_JOINTS: [&str; 4] = ["LFoot", "RFoot", "LFootBack", "RFootBack"];
-const LEG_JOINTS: [[&str; 2]; 4] = [
-    ["LLeg1", "LLeg2"],
-    ["RLeg1", "RLeg2"],
-    ["LLegBack1", "LLegBack2"],
-    ["RLegBack1", "RLegBack2"],
-];
 
 /// A paw counts as planted while its lowest point is within this many body lengths of
 /// the floor.
@@ -59,8 +50,11 @@ fn lowest(verts: &[f32], up: Vec3) -> f32 {
 impl Ground {
     pub fn new(model: &BodyModel, rest_verts: &[f32], up: Vec3) -> Self {
         let floor = lowest(rest_verts, up);
-        let paw_of: Vec<Option<usize>> = PAW_JOINTS.iter().map(|n| model.joint_index(n)).collect();
-        let mut paws = vec![Vec::new(); PAW_JOINTS.len()];
+        let paw_of: Vec<Option<usize>> = LEGS
+            .iter()
+            .map(|l| model.joint_index(l.joints[3]))
+            .collect();
+        let mut paws = vec![Vec::new(); LEGS.len()];
         for v in 0..model.weights.rows() {
             let dominant = model
                 .weights
@@ -76,11 +70,11 @@ impl Ground {
         }
         let (paws, legs) = paws
             .into_iter()
-            .zip(paw_of.iter().zip(LEG_JOINTS))
+            .zip(paw_of.iter().zip(&LEGS))
             .filter_map(|(p, (j, leg))| Some((p, (*j)?, leg)).filter(|x| !x.0.is_empty()))
-            .map(|(p, j, [top, mid])| {
-                let chain = model.joint_index(top).zip(model.joint_index(mid));
-                (p, (j, chain))
+            .map(|(p, j, leg)| {
+                let [top, mid, ..] = leg.joints.map(|n| model.joint_index(n));
+                (p, (j, top.zip(mid)))
             })
             .unzip();
         Self {

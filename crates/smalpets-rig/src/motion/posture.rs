@@ -16,6 +16,8 @@
 use glam::{Quat, Vec3};
 use smalpets_smal::{BodyModel, BodyParams, Lbs};
 
+use super::gait::LEGS;
+
 /// The postures, in the order an asset's registration tries them: image-to-3D models
 /// are fed walking animals as often as standing ones (a mid-stride body explains
 /// spread legs that the rest pose's straight ones do not), and pets sit and lie.
@@ -111,32 +113,35 @@ pub fn stance(model: &BodyModel, params: &BodyParams, up: Vec3) -> Option<Stance
         let j = model.joint_index(name)?;
         Some(Vec3::from_slice(&js[3 * j..3 * j + 3]))
     };
-    let height = |chains: [[&str; 4]; 2]| -> Option<f32> {
-        let mut sum = 0.0;
-        for chain in chains {
+    // Mean over the front (or hind) legs of the top joint's height over the leg's length.
+    let height = |front: bool| -> Option<f32> {
+        let (mut sum, mut n) = (0.0, 0.0);
+        for leg in LEGS.iter().filter(|l| l.front == front) {
             let mut length = 0.0;
-            for pair in chain.windows(2) {
+            for pair in leg.joints.windows(2) {
                 length += (joint(&posed.rest_joints, pair[0])?
                     - joint(&posed.rest_joints, pair[1])?)
                 .length();
             }
-            let top = joint(&posed.joints, chain[0])?.dot(up) - floor;
+            let top = joint(&posed.joints, leg.joints[0])?.dot(up) - floor;
             sum += top / (params.scale * length).max(1e-9);
+            n += 1.0;
         }
+        Some(sum / n)
+    };
+    // Mean position of the front (or hind) legs' top joints.
+    let tops = |front: bool| -> Option<Vec3> {
+        let legs = LEGS.iter().filter(|l| l.front == front);
+        let sum = legs
+            .map(|l| joint(&posed.joints, l.joints[0]))
+            .sum::<Option<Vec3>>()?;
         Some(sum / 2.0)
     };
-    let mid = |a: &str, b: &str| Some((joint(&posed.joints, a)? + joint(&posed.joints, b)?) / 2.0);
-    let spine = (mid("LLeg1", "RLeg1")? - mid("LLegBack1", "RLegBack1")?).normalize_or_zero();
+    let spine = (tops(true)? - tops(false)?).normalize_or_zero();
     Some(Stance {
         pitch: spine.dot(up).clamp(-1.0, 1.0).asin(),
-        hips: height([
-            ["LLegBack1", "LLegBack2", "LLegBack3", "LFootBack"],
-            ["RLegBack1", "RLegBack2", "RLegBack3", "RFootBack"],
-        ])?,
-        shoulders: height([
-            ["LLeg1", "LLeg2", "LLeg3", "LFoot"],
-            ["RLeg1", "RLeg2", "RLeg3", "RFoot"],
-        ])?,
+        hips: height(false)?,
+        shoulders: height(true)?,
     })
 }
 
@@ -155,19 +160,10 @@ pub fn classify(model: &BodyModel, params: &BodyParams, up: Vec3) -> Option<&'st
     if s.hips < LOWERED && s.shoulders < LOWERED {
         return Some("lie_down");
     }
-    let legs: Vec<usize> = ["Leg", "LegBack", "Foot", "FootBack"]
+    let legs: Vec<usize> = LEGS
         .iter()
-        .flat_map(|part| ["L", "R"].map(|side| format!("{side}{part}")))
-        .flat_map(|stem| {
-            (0..4).map(move |k| {
-                if k == 0 {
-                    stem.clone()
-                } else {
-                    format!("{stem}{k}")
-                }
-            })
-        })
-        .filter_map(|name| model.joint_index(&name))
+        .flat_map(|l| l.joints)
+        .filter_map(|name| model.joint_index(name))
         .collect();
     let away = |name: &str| -> f32 {
         let target = Posture::named(model, name)
