@@ -8,7 +8,10 @@
 //! silhouette loss as the photo fit ([`crate::silhouette`]), averaged over several views
 //! per step at a small working size, in three phases: the limbs first (θ with the
 //! global transform, the shape held), then the shape (β) with them, then per-vertex
-//! offsets d held smooth by a Laplacian and small by ‖d‖² (paper §3). θ is pulled to
+//! offsets d held smooth by a Laplacian and small by ‖d‖² (paper §3). Between the
+//! shape and the offsets, a discrete search swings each leg into the outline it
+//! explains best ([`BodyFitter::swing_legs`]), which no gradient does for a leg that
+//! misses its outline altogether. θ is pulled to
 //! the start pose it came from and the root joint held at it, which keeps a leg a leg.
 //!
 //! Every phase ends at a blur of 0.3 px: the rendered coverage inside a body is about
@@ -30,7 +33,7 @@ use smalpets_smal::{BodyModel, BodyParams, Lbs, ParamGrads};
 
 use crate::body::axpy;
 use crate::data::TrainData;
-use crate::silhouette::{SoftSilhouette, blur, hard_iou, soft_iou_loss};
+use crate::silhouette::{SoftSilhouette, blur, coverage, hard_iou, soft_iou_loss};
 
 /// Iterations, sizes and rates of the body fit (in `FitOptions::body_fit`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -230,6 +233,8 @@ pub struct BodyFitter<'m> {
     laplacian: LaplacianLoss,
     grads: ParamGrads,
     pose_target: Vec<f32>,
+    /// The pose the fitter started from, which the leg search also swings from.
+    start_pose: Vec<f32>,
     betas_target: Vec<f32>,
     verts: Vec<f32>,
     v_verts: Vec<f32>,
@@ -255,6 +260,7 @@ impl<'m> BodyFitter<'m> {
         Ok(Self {
             model,
             pose_target: params.pose.clone(),
+            start_pose: params.pose.clone(),
             betas_target: params.betas.clone(),
             params,
             opts: opts.clone(),
@@ -417,6 +423,86 @@ impl<'m> BodyFitter<'m> {
         Ok(total / views.len().max(1) as f32)
     }
 
+    /// Mean IoU over `views` of the body's hard triangle coverage against the masks
+    /// (≥ ½), the views in parallel.
+    fn hard_iou(&mut self, outlines: &[Outline], views: &[usize]) -> Result<f32, crate::FitError> {
+        let verts = &self.lbs.forward(self.model, &self.params)?.verts;
+        let faces = &self.model.faces;
+        let total: f32 = views
+            .par_iter()
+            .map_init(Vec::new, |buf, &i| {
+                coverage(faces, verts, &outlines[i].camera, buf);
+                hard_iou(buf, &outlines[i].mask)
+            })
+            .sum();
+        Ok(total / views.len().max(1) as f32)
+    }
+
+    /// A discrete search over each leg's swing (rotation of its shoulder or hip about
+    /// the body's lateral axis) and fold (of its elbow or knee), from where the leg is
+    /// and from where it started (the whole leg reset to the start pose, so a leg the
+    /// gradient has tucked away can come out straight), scored by the mean hard IoU
+    /// over `views` of `outlines`; a leg moves only when a swing explains more of the
+    /// outlines by [`SWING_GAIN`]. Gradient descent on the silhouette cannot do this: a
+    /// body leg away from its asset leg (a walking horse's far front leg planted well
+    /// forward) has no gradient towards an outline it does not touch. The found pose
+    /// becomes the pose the fit is held near. Returns how many leg moves were kept.
+    pub fn swing_legs(
+        &mut self,
+        outlines: &[Outline],
+        views: &[usize],
+    ) -> Result<usize, crate::FitError> {
+        let chains: Vec<[usize; 4]> = smalpets_smal::LEGS
+            .iter()
+            .filter_map(|leg| {
+                let j = |k: usize| self.model.joint_index(leg.joints[k]);
+                Some([j(0)?, j(1)?, j(2)?, j(3)?])
+            })
+            .collect();
+        let tries: Vec<(bool, f32, f32)> = [false, true]
+            .into_iter()
+            .flat_map(|from_start| {
+                SWINGS
+                    .into_iter()
+                    .flat_map(move |s| FOLDS.into_iter().map(move |f| (from_start, s, f)))
+            })
+            .filter(|&(from_start, s, f)| from_start || (s, f) != (0.0, 0.0))
+            .collect();
+        let mut best = self.hard_iou(outlines, views)?;
+        let mut moved = 0;
+        for _ in 0..SWING_ROUNDS {
+            for chain in &chains {
+                let start = self.params.pose.clone();
+                let mut found = None;
+                for &(from_start, swing, fold) in &tries {
+                    self.params.pose.clone_from(&start);
+                    if from_start {
+                        for &j in chain {
+                            self.params.pose[3 * j..3 * j + 3]
+                                .copy_from_slice(&self.start_pose[3 * j..3 * j + 3]);
+                        }
+                    }
+                    turn_about_lateral(&mut self.params.pose, chain[0], swing);
+                    turn_about_lateral(&mut self.params.pose, chain[1], fold);
+                    let iou = self.hard_iou(outlines, views)?;
+                    if iou > best + SWING_GAIN {
+                        best = iou;
+                        found = Some(self.params.pose.clone());
+                    }
+                }
+                self.params.pose = match found {
+                    Some(pose) => {
+                        moved += 1;
+                        pose
+                    }
+                    None => start,
+                };
+            }
+        }
+        self.pose_target.clone_from(&self.params.pose);
+        Ok(moved)
+    }
+
     /// Registration's screening of a start: global transform and β only, on
     /// `screen_views` evenly spread views of `train`; returns the mean IoU over those.
     pub fn screen(
@@ -468,6 +554,14 @@ impl<'m> BodyFitter<'m> {
             pose: 0.02,
             offsets: 0.0,
         };
+        // The legs are searched once the limbs and shape fit (a leg finds its outline
+        // only on a body in place with the right proportions: searched on a misplaced
+        // start, a leg swings to cover an outline that the body's move would); a leg
+        // that moved gets the shape phase again.
+        let all: Vec<usize> = spread(n, SWING_VIEWS)
+            .into_iter()
+            .map(|i| train[i])
+            .collect();
         self.run(coarse, o.pose_iters, (1.5, 0.3), limbs, &mut pick)?;
         let shape = Rates {
             betas: 0.03,
@@ -475,6 +569,9 @@ impl<'m> BodyFitter<'m> {
             ..limbs
         };
         self.run(fine, o.shape_iters, (1.0, 0.3), shape, &mut pick)?;
+        if self.swing_legs(fine, &all)? > 0 {
+            self.run(fine, o.shape_iters, (1.0, 0.3), shape, &mut pick)?;
+        }
         let detail = Rates {
             orient: 0.002,
             transl: 0.001,
@@ -486,6 +583,27 @@ impl<'m> BodyFitter<'m> {
         self.run(fine, o.offset_iters, (0.6, 0.3), detail, &mut pick)?;
         Ok(())
     }
+}
+
+/// Swings tried at a leg's top joint and folds at its second, radians (+: the paw
+/// backwards, as the body's +y rotation turns it).
+const SWINGS: [f32; 7] = [-0.6, -0.4, -0.2, 0.0, 0.2, 0.4, 0.6];
+const FOLDS: [f32; 3] = [-0.4, 0.0, 0.4];
+/// Passes over the four legs: a second pass lets a leg settle once the others have
+/// moved out of its outline.
+const SWING_ROUNDS: usize = 2;
+/// Training views (spread evenly) that score the swings.
+const SWING_VIEWS: usize = 16;
+/// Mean IoU a leg move must add to be kept: below it, a swing only trades pixels
+/// between a leg and the body's flank.
+pub const SWING_GAIN: f32 = 0.002;
+
+/// Turns joint `j`'s local rotation by `angle` about the parent's lateral (+y) axis.
+fn turn_about_lateral(pose: &mut [f32], j: usize, angle: f32) {
+    let r = &mut pose[3 * j..3 * j + 3];
+    let q = glam::Quat::from_rotation_y(angle)
+        * glam::Quat::from_scaled_axis(glam::Vec3::from_slice(r));
+    r.copy_from_slice(&q.to_scaled_axis().to_array());
 }
 
 /// `k` indices spread evenly over `0..n` (all of them when `k ≥ n`).

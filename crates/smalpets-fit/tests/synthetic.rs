@@ -213,3 +213,69 @@ fn the_body_fit_pulls_a_misplaced_straight_legged_body_onto_the_outlines() {
     assert!(after > before + 0.15, "IoU {before} -> {after}");
     assert!(bend < -0.2, "the left leg bends towards the truth: {bend}");
 }
+
+#[test]
+fn the_leg_search_swings_each_leg_into_its_own_outline() {
+    // The truth swings its left front leg forward and its right hind leg back by 0.5 rad;
+    // the start stands straight-legged where the truth is. No gradient reaches a leg
+    // outline the body does not touch; the search over swings must find both, and move
+    // the other two legs little.
+    let model = quadruped::builtin();
+    let mut truth = BodyParams::zeros(model);
+    if let Some(f) = model.family("dog") {
+        truth.betas[..f.mean.len()].copy_from_slice(&f.mean);
+    }
+    let start = truth.clone();
+    let (lfront, rhind) = (
+        model.joint_index("LLeg1").unwrap(),
+        model.joint_index("RLegBack1").unwrap(),
+    );
+    truth.pose[3 * lfront + 1] = -0.5;
+    truth.pose[3 * rhind + 1] = 0.5;
+    let verts = Lbs::new().forward(model, &truth).unwrap().verts.clone();
+    let points: Vec<Vec3> = verts.chunks(3).map(Vec3::from_slice).collect();
+    let mesh = Mesh::from_triangles(points, model.faces.clone(), [0.8, 0.55, 0.3, 1.0]);
+    let sphere = ViewSphere {
+        count: 16,
+        size: 64,
+        ..Default::default()
+    };
+    let cams = sphere.cameras();
+    let images: Vec<_> = cams
+        .iter()
+        .map(|c| render_mesh(&mesh, c, &MeshRenderOptions::default()))
+        .collect();
+    let all: Vec<usize> = (0..cams.len()).collect();
+    let data = TrainData::new(&cams, &images, all.clone(), vec![], 64);
+    let size = smalpets_smal::mesh_distance::body_length(&verts);
+    let opts = RegistrationOptions::for_preset(Preset::Default).body_fit;
+    let masks = outlines(&data, 64);
+    let mut fitter = BodyFitter::new(model, start, Some("dog"), size, &opts).unwrap();
+    let before = fitter.iou(&masks, &all).unwrap();
+    let moves = fitter.swing_legs(&masks, &all).unwrap();
+    let after = fitter.iou(&masks, &all).unwrap();
+    let swing = |j: usize| {
+        let r = &fitter.params.pose[3 * j..3 * j + 3];
+        glam::Quat::from_scaled_axis(Vec3::from_slice(r))
+            .to_euler(glam::EulerRot::YXZ)
+            .0
+    };
+    let others = ["RLeg1", "LLegBack1"].map(|n| swing(model.joint_index(n).unwrap()));
+    eprintln!(
+        "IoU {before:.3} -> {after:.3} in {moves} moves; swings: left front {:.2} (truth -0.5), right hind {:.2} (truth 0.5), others {others:.2?}",
+        swing(lfront),
+        swing(rhind)
+    );
+    assert!(
+        (swing(lfront) + 0.5).abs() < 0.2,
+        "left front {}",
+        swing(lfront)
+    );
+    assert!(
+        (swing(rhind) - 0.5).abs() < 0.2,
+        "right hind {}",
+        swing(rhind)
+    );
+    assert!(others.iter().all(|s| s.abs() < 0.25), "others {others:?}");
+    assert!(after > before + 0.03, "IoU {before} -> {after}");
+}

@@ -21,4 +21,6 @@ mod validate;
 pub use error::SmalError;
 pub use format::{load_model, read_model, save_model};
 pub use lbs::{BodyParams, Lbs, ParamGrads, Posed};
-pub use model::{BodyModel, PosePrior, SMAL_JOINT_NAMES, SMAL_PARENTS, ShapeFamily, SparseRows};
+pub use model::{
+    BodyModel, LEGS, Leg, PosePrior, SMAL_JOINT_NAMES, SMAL_PARENTS, ShapeFamily, SparseRows,
+};

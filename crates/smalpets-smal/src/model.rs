@@ -176,6 +176,35 @@ pub const SMAL_JOINT_NAMES: [&str; 35] = [
     "REar",
 ];
 
+/// A leg's joints (SMAL names), from the body out to the paw (shoulder or hip, elbow
+/// or knee, wrist or hock, paw), and whether it is a front leg.
+pub struct Leg {
+    pub joints: [&'static str; 4],
+    pub front: bool,
+}
+
+/// The four legs of SMAL's tree (and the built-in quadruped's): the fit's leg search
+/// swings them, the gaits swing them, the ground lock turns them, a fitted body's
+/// posture is read off their heights.
+pub const LEGS: [Leg; 4] = [
+    Leg {
+        joints: ["LLegBack1", "LLegBack2", "LLegBack3", "LFootBack"],
+        front: false,
+    },
+    Leg {
+        joints: ["LLeg1", "LLeg2", "LLeg3", "LFoot"],
+        front: true,
+    },
+    Leg {
+        joints: ["RLegBack1", "RLegBack2", "RLegBack3", "RFootBack"],
+        front: false,
+    },
+    Leg {
+        joints: ["RLeg1", "RLeg2", "RLeg3", "RFoot"],
+        front: true,
+    },
+];
+
 /// SMAL's kinematic tree: the parent of each joint in [`SMAL_JOINT_NAMES`] (-1: root).
 pub const SMAL_PARENTS: [i32; 35] = [
     -1, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 6, 11, 12, 13, 6, 15, 0, 17, 18, 19, 0, 21, 22, 23, 0, 25,

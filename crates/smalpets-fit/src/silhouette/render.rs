@@ -130,25 +130,7 @@ mod tests {
     /// coverage right (the gradient has the right sign).
     #[test]
     fn covers_the_square_and_pulls_it_towards_the_target() {
-        let n = 12u32;
-        let mut verts = Vec::new();
-        for j in 0..=n {
-            for i in 0..=n {
-                let (x, y) = (i as f32 / n as f32 - 0.5, j as f32 / n as f32 - 0.5);
-                verts.extend_from_slice(&[x, y, 3.0]);
-            }
-        }
-        let id = |i: u32, j: u32| j * (n + 1) + i;
-        let faces: Vec<[u32; 3]> = (0..n)
-            .flat_map(|j| {
-                (0..n).flat_map(move |i| {
-                    [
-                        [id(i, j), id(i + 1, j), id(i + 1, j + 1)],
-                        [id(i, j), id(i + 1, j + 1), id(i, j + 1)],
-                    ]
-                })
-            })
-            .collect();
+        let (verts, faces) = crate::silhouette::test_square(12);
         let cam = Camera::new(
             Intrinsics::from_fov_y(0.8, 32, 32),
             glam::Affine3A::IDENTITY,

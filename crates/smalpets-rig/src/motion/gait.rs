@@ -16,7 +16,7 @@
 use std::f32::consts::TAU;
 
 use glam::{Quat, Vec3};
-use smalpets_smal::BodyModel;
+use smalpets_smal::{BodyModel, LEGS};
 
 use crate::error::RigError;
 
@@ -70,35 +70,6 @@ pub struct Gait {
 fn one() -> f32 {
     1.0
 }
-
-/// A leg's joints (SMAL names), from the body out to the paw, and whether it is a
-/// front leg.
-pub(crate) struct Leg {
-    pub(crate) joints: [&'static str; 4],
-    pub(crate) front: bool,
-}
-
-/// The four legs: the gaits swing them, the ground lock turns them
-/// ([`super::ground`]), a fitted body's posture is read off their heights
-/// ([`super::posture`]).
-pub(crate) const LEGS: [Leg; 4] = [
-    Leg {
-        joints: ["LLegBack1", "LLegBack2", "LLegBack3", "LFootBack"],
-        front: false,
-    },
-    Leg {
-        joints: ["LLeg1", "LLeg2", "LLeg3", "LFoot"],
-        front: true,
-    },
-    Leg {
-        joints: ["RLegBack1", "RLegBack2", "RLegBack3", "RFootBack"],
-        front: false,
-    },
-    Leg {
-        joints: ["RLeg1", "RLeg2", "RLeg3", "RFoot"],
-        front: true,
-    },
-];
 
 impl Gait {
     /// Checks the numbers; `what` names the file in errors.

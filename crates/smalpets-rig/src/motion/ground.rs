@@ -19,8 +19,8 @@ use glam::{Mat3, Quat, Vec3};
 use smalpets_smal::mesh_distance::body_length;
 use smalpets_smal::{BodyModel, BodyParams, Lbs};
 
-use super::gait::LEGS;
 use crate::error::RigError;
+use smalpets_smal::LEGS;
 
 /// Where the paws and the floor are, found once per avatar: the vertices each paw
 /// joint dominates (by skinning weight), the scene's up, the rest body's lowest height

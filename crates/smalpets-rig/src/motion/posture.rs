@@ -16,7 +16,7 @@
 use glam::{Quat, Vec3};
 use smalpets_smal::{BodyModel, BodyParams, Lbs};
 
-use super::gait::LEGS;
+use smalpets_smal::LEGS;
 
 /// The postures, in the order an asset's registration tries them: image-to-3D models
 /// are fed walking animals as often as standing ones (a mid-stride body explains
