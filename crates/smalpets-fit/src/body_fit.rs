@@ -444,8 +444,12 @@ impl<'m> BodyFitter<'m> {
     /// gradient has tucked away can come out straight), scored by the mean hard IoU
     /// over `views` of `outlines`; a leg moves only when a swing explains more of the
     /// outlines by [`SWING_GAIN`]. Gradient descent on the silhouette cannot do this: a
-    /// body leg away from its asset leg (a walking horse's far front leg planted well
-    /// forward) has no gradient towards an outline it does not touch. The found pose
+    /// body leg away from its asset leg (straight down where a walking animal's leg is
+    /// swung forward) has no gradient towards an outline it does not touch. The score
+    /// is the whole body's mean IoU, so a leg whose outline is a small part of every
+    /// view is found only once the rest of the body fits (the SPAR3D horse's far front
+    /// leg, folded under the chest, is not: its straight candidates scored below the
+    /// fold on a body at 0.68 mean IoU). The found pose
     /// becomes the pose the fit is held near. Returns how many leg moves were kept.
     pub fn swing_legs(
         &mut self,
