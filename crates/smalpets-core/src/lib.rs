@@ -11,5 +11,6 @@ pub mod adam;
 pub mod atomic;
 pub mod camera;
 pub mod rng;
+pub mod stats;
 pub mod tensors;
 pub mod testdata;

@@ -27,7 +27,7 @@ use glam::{Mat3, Vec3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use smalpets_smal::losses::mesh_edges;
-use smalpets_smal::mesh_distance::{MeshDistance, body_length, vertex};
+use smalpets_smal::mesh_distance::{MeshDistance, body_length, distances_in_body_lengths, vertex};
 use smalpets_smal::{BodyModel, BodyParams, Lbs, SmalError};
 use smalpets_splat::Gaussians;
 
@@ -147,22 +147,8 @@ pub struct HugReport {
 }
 
 /// The distance of every Gaussian in `g` to the mesh, in body lengths.
-fn distances(verts: &[f32], faces: &[[u32; 3]], g: &Gaussians) -> Vec<f32> {
-    let mesh = MeshDistance::new(verts, faces);
-    let body = body_length(verts);
-    g.means
-        .par_chunks_exact(3)
-        .map(|p| mesh.closest(Vec3::from_slice(p)).distance / body)
-        .collect()
-}
-
 fn summary(d: &[f32]) -> (f32, f32) {
-    let mut s = d.to_vec();
-    s.sort_by(f32::total_cmp);
-    let p99 = s
-        .get(((s.len() as f32 * 0.99) as usize).min(s.len().saturating_sub(1)))
-        .copied()
-        .unwrap_or(0.0);
+    let p99 = smalpets_core::stats::p99(&mut d.to_vec(), 0.0);
     let beyond = d.iter().filter(|&&x| x > 0.02).count() as f32 / d.len().max(1) as f32;
     (beyond, p99)
 }
@@ -186,7 +172,7 @@ pub fn hug(
     let mut lbs = Lbs::new();
     let start = lbs.forward(model, params)?.verts.clone();
     let body = body_length(&start);
-    let before = distances(&start, faces, g);
+    let before = distances_in_body_lengths(&start, faces, &g.means);
     let (beyond_002_before, p99_before) = summary(&before);
     let stride = g.len().div_ceil(o.sample.max(1)).max(1);
     let points: Vec<Vec3> = (0..g.len())
@@ -257,7 +243,7 @@ pub fn hug(
         }
     }
     let verts = lbs.forward(model, params)?.verts.clone();
-    let after = distances(&verts, faces, g);
+    let after = distances_in_body_lengths(&verts, faces, &g.means);
     (report.beyond_002_after, report.p99_after) = summary(&after);
     report.iters = o.iters;
     report.folded = folded(&verts, faces, &n0);

@@ -11,8 +11,6 @@
 //! the current posed mesh (a k-d tree over 8k faces and a query per Gaussian are the
 //! expensive part of the term).
 
-use glam::Vec3;
-use rayon::prelude::*;
 use smalpets_core::adam::{Adam, AdamConfig};
 use smalpets_core::rng::SeededRng;
 use smalpets_raster::RenderOptions;
@@ -26,7 +24,7 @@ use crate::options::FitOptions;
 use crate::photo_step::PhotoStep;
 use crate::sh_bands;
 use crate::splat_reg::{opacity_entropy_loss, scale_loss};
-use smalpets_smal::mesh_distance::{MeshDistance, body_length};
+use smalpets_smal::mesh_distance::{MeshDistance, distances_in_body_lengths};
 
 /// The body is updated (and L_dist evaluated) every this-many steps.
 pub const BODY_EVERY: usize = 10;
@@ -116,11 +114,9 @@ fn far_from_body(g: &Gaussians, (verts, faces): (&[f32], &[[u32; 3]]), limit: f3
     if limit <= 0.0 {
         return Vec::new();
     }
-    let reach = limit * body_length(verts);
-    let mesh = MeshDistance::new(verts, faces);
-    g.means
-        .par_chunks_exact(3)
-        .map(|p| mesh.closest(Vec3::from_slice(p)).distance > reach)
+    distances_in_body_lengths(verts, faces, &g.means)
+        .into_iter()
+        .map(|d| d > limit)
         .collect()
 }
 

@@ -18,6 +18,7 @@
 //! ([`MAX_PENETRATION`]). The floor is the rest body's lowest point along the scene's
 //! up: where the fitted animal stood, sat or lay.
 
+use smalpets_core::stats::p99;
 use smalpets_smal::mesh_distance::{MeshDistance, body_length};
 
 use crate::drive::Driver;
@@ -278,12 +279,4 @@ pub fn measure(
     q.offset_p99 = p99(&mut offsets, 0.0);
     q.stretch_p99 = p99(&mut stretches, 1.0);
     Ok(q)
-}
-
-/// The 99th percentile (`empty` for no values; NaN sorts last).
-fn p99(v: &mut [f32], empty: f32) -> f32 {
-    v.sort_by(f32::total_cmp);
-    v.get(((v.len() as f32 * 0.99) as usize).min(v.len().saturating_sub(1)))
-        .copied()
-        .unwrap_or(empty)
 }

@@ -176,6 +176,18 @@ pub fn body_length(verts: &[f32]) -> f32 {
     (hi - lo).max_element().max(1e-6)
 }
 
+/// The distance of every point (flat `N × 3`) from the mesh's surface, in body lengths
+/// ([`body_length`]): how far the fit's Gaussians sit off the body, the measure the
+/// Stage II far-prune and the hug both use.
+pub fn distances_in_body_lengths(verts: &[f32], faces: &[[u32; 3]], points: &[f32]) -> Vec<f32> {
+    let mesh = MeshDistance::new(verts, faces);
+    let body = body_length(verts);
+    points
+        .par_chunks_exact(3)
+        .map(|p| mesh.closest(Vec3::from_slice(p)).distance / body)
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
