@@ -425,7 +425,11 @@ impl<'m> BodyFitter<'m> {
 
     /// Mean IoU over `views` of the body's hard triangle coverage against the masks
     /// (≥ ½), the views in parallel.
-    fn hard_iou(&mut self, outlines: &[Outline], views: &[usize]) -> Result<f32, crate::FitError> {
+    fn coverage_iou(
+        &mut self,
+        outlines: &[Outline],
+        views: &[usize],
+    ) -> Result<f32, crate::FitError> {
         let verts = &self.lbs.forward(self.model, &self.params)?.verts;
         let faces = &self.model.faces;
         let total: f32 = views
@@ -449,8 +453,8 @@ impl<'m> BodyFitter<'m> {
     /// is the whole body's mean IoU, so a leg whose outline is a small part of every
     /// view is found only once the rest of the body fits (the SPAR3D horse's far front
     /// leg, folded under the chest, is not: its straight candidates scored below the
-    /// fold on a body at 0.68 mean IoU). The found pose
-    /// becomes the pose the fit is held near. Returns how many leg moves were kept.
+    /// fold on a body at 0.68 mean IoU). The found pose becomes the pose the fit is
+    /// held near. Returns how many leg moves were kept.
     pub fn swing_legs(
         &mut self,
         outlines: &[Outline],
@@ -472,7 +476,7 @@ impl<'m> BodyFitter<'m> {
             })
             .filter(|&(from_start, s, f)| from_start || (s, f) != (0.0, 0.0))
             .collect();
-        let mut best = self.hard_iou(outlines, views)?;
+        let mut best = self.coverage_iou(outlines, views)?;
         let mut moved = 0;
         for _ in 0..SWING_ROUNDS {
             for chain in &chains {
@@ -488,7 +492,7 @@ impl<'m> BodyFitter<'m> {
                     }
                     turn_about_lateral(&mut self.params.pose, chain[0], swing);
                     turn_about_lateral(&mut self.params.pose, chain[1], fold);
-                    let iou = self.hard_iou(outlines, views)?;
+                    let iou = self.coverage_iou(outlines, views)?;
                     if iou > best + SWING_GAIN {
                         best = iou;
                         found = Some(self.params.pose.clone());
