@@ -432,7 +432,22 @@ pub fn fit_from(
             free.g.len(),
         );
     }
-    let g2 = free.into_gaussians();
+    let mut g2 = free.into_gaussians();
+    let stage2_seconds = before + t1.elapsed().as_secs_f32();
+    // A body given as known (the photo path's) stays as given, as it did in both stages;
+    // the coat is held near the body either way, before it is measured.
+    let mut params = body.params.clone();
+    let rounds = if body.learn_shape { opts.hug.iters } else { 0 };
+    let hug_opts = crate::hug::HugOptions {
+        iters: rounds,
+        ..opts.hug
+    };
+    let mut hug = crate::hug::hug(model, &mut params, &g2, &hug_opts)?;
+    let verts = smalpets_smal::Lbs::new()
+        .forward(model, &params)?
+        .verts
+        .clone();
+    hug.held_in = crate::hug::hold_in(&verts, &model.faces, &mut g2, opts.hug.hold);
     let q2 = photo.evaluate(&g2, &data.test_views(), &eval_opts)?;
     progress(Progress {
         stage: "stage2",
@@ -444,23 +459,11 @@ pub fn fit_from(
     });
     let stage2_report = StageReport {
         iters: opts.stage2_iters,
-        seconds: before + t1.elapsed().as_secs_f32(),
+        seconds: stage2_seconds,
         gaussians: g2.len(),
         heldout: q2,
         curve,
     };
-    // A body given as known (the photo path's) stays as given, as it did in both stages.
-    let mut params = body.params.clone();
-    let rounds = if body.learn_shape { opts.hug.iters } else { 0 };
-    let hug_opts = crate::hug::HugOptions {
-        iters: rounds,
-        ..opts.hug
-    };
-    let hug = crate::hug::hug(model, &mut params, &g2, &hug_opts)?;
-    let verts = smalpets_smal::Lbs::new()
-        .forward(model, &params)?
-        .verts
-        .clone();
     let final_body_iou = silhouette_iou(model, &verts, data);
     Ok(FitOutcome {
         params,

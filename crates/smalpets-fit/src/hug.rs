@@ -13,8 +13,10 @@
 //! The hug moves only the per-vertex offsets d (β, θ and the global transform stay),
 //! in rounds of closest points, as ICP does: every Gaussian within `reach` of the body
 //! pulls the surface point nearest to it, far ones softly, and no face may fold. The
-//! Gaussians do not move, so the renders (and the held-out PSNR) are unchanged; the
-//! body that ships, and its joints, which follow the offsets, are the hugged one.
+//! hug moves no Gaussian; the body that ships, and its joints, which follow the
+//! offsets, are the hugged one. Then [`hold_in`] draws the few Gaussians the surface
+//! could not reach in to [`HugOptions::hold`] of it, before Stage II's held-out PSNR is
+//! measured, so the reported renders are the shipped ones.
 //!
 //! Measured on the `default` fits of the nine test assets: Gaussians farther than 0.02
 //! body lengths from the body 0.25–4.3% before, at most 0.07% after; on four of them
@@ -31,8 +33,10 @@ use smalpets_smal::mesh_distance::{MeshDistance, body_length, distances_in_body_
 use smalpets_smal::{BodyModel, BodyParams, Lbs, SmalError};
 use smalpets_splat::Gaussians;
 
-/// How the body is drawn onto the Gaussians.
+/// How the body is drawn onto the Gaussians (fields an options file leaves out keep
+/// their defaults).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct HugOptions {
     /// Rounds of pull and smooth; 0 ships the Stage II body as it is.
     pub iters: usize,
@@ -49,6 +53,9 @@ pub struct HugOptions {
     pub sample: usize,
     /// Distance (body lengths) at which a Gaussian's pull is halved.
     pub soft: f32,
+    /// Once the body is drawn on, Gaussians still farther than this from it (body
+    /// lengths) are drawn in to it ([`hold_in`]); 0 leaves them.
+    pub hold: f32,
 }
 
 impl Default for HugOptions {
@@ -60,6 +67,7 @@ impl Default for HugOptions {
             reach: 0.08,
             sample: 20_000,
             soft: 0.02,
+            hold: 0.015,
         }
     }
 }
@@ -144,6 +152,9 @@ pub struct HugReport {
     pub max_move: f32,
     /// Faces left below [`FOLD_AT`] of their Stage II area along their normal.
     pub folded: usize,
+    /// Gaussians drawn in to [`HugOptions::hold`] of the body ([`hold_in`]).
+    #[serde(default)]
+    pub held_in: usize,
 }
 
 /// The distance of every Gaussian in `g` to the mesh, in body lengths.
@@ -253,6 +264,47 @@ pub fn hug(
         .map(|(a, b)| (Vec3::from_slice(a) - Vec3::from_slice(b)).length() / body)
         .fold(0.0, f32::max);
     Ok(report)
+}
+
+/// Moves every Gaussian of `g` farther than `hold` body lengths from the body `verts`
+/// in along the line to its closest surface point, to `hold` from it; returns how many
+/// moved (none for `hold` = 0).
+///
+/// What the hug cannot reach (a coat's fold in the crease between thigh and belly, a
+/// tuft the smooth surface would fold to follow) sits there as far from the body as
+/// it was. When the next part comes near (the shin folding against the thigh as the
+/// animal sits, the thigh swinging forward against the belly), the distance to the
+/// surface shrinks by up to all of that: past the animation guard's drift bound (0.02
+/// body lengths) for a Gaussian farther off than that; held at 0.015 it stays within.
+/// On the SPAR3D tabby's `default` fit that is 274 of 85k Gaussians (0.3%) and the
+/// library's worst drift 0.0230 → 0.0160.
+pub fn hold_in(verts: &[f32], faces: &[[u32; 3]], g: &mut Gaussians, hold: f32) -> usize {
+    if hold <= 0.0 {
+        return 0;
+    }
+    let limit = hold * body_length(verts);
+    let mesh = MeshDistance::new(verts, faces);
+    let moves: Vec<Option<Vec3>> = g
+        .means
+        .par_chunks_exact(3)
+        .map(|m| {
+            let p = Vec3::from_slice(m);
+            let hit = mesh.closest(p);
+            (hit.distance > limit).then(|| {
+                let f = faces[hit.face as usize];
+                let q: Vec3 = (0..3).map(|i| hit.bary[i] * vertex(verts, f[i])).sum();
+                q + (p - q) * (limit / hit.distance)
+            })
+        })
+        .collect();
+    let mut moved = 0;
+    for (m, to) in g.means.chunks_exact_mut(3).zip(moves) {
+        if let Some(to) = to {
+            m.copy_from_slice(&to.to_array());
+            moved += 1;
+        }
+    }
+    moved
 }
 
 /// The vertices sharing an edge with each vertex (compressed rows).
@@ -430,5 +482,47 @@ mod tests {
             (r.beyond_002_after, r.p99_after),
             (r.beyond_002_before, r.p99_before)
         );
+    }
+
+    #[test]
+    fn gaussians_off_the_body_are_drawn_in_to_the_hold_along_their_closest_point() {
+        let model = builtin();
+        let (_, plain, _) = swollen();
+        let body = body_length(&plain);
+        let mut g = on_surface(&plain, &model.faces);
+        let on = g.len();
+        let top = (0..model.num_verts() as u32)
+            .map(|v| vertex(&plain, v))
+            .max_by(|a, b| a.z.total_cmp(&b.z))
+            .unwrap();
+        // Straight above the highest vertex, 0.01 (within the hold) and 0.05 and 0.3
+        // body lengths (beyond it): the closest point of each is that vertex.
+        for h in [0.01, 0.05, 0.3] {
+            let p = top + Vec3::new(0.0, 0.0, h * body);
+            g.push(
+                p.to_array(),
+                [-5.0; 3],
+                [1.0, 0.0, 0.0, 0.0],
+                0.0,
+                &[0.0; 3],
+            );
+        }
+        let before = g.means.clone();
+        assert_eq!(hold_in(&plain, &model.faces, &mut g, 0.0), 0);
+        assert_eq!(g.means, before);
+        assert_eq!(hold_in(&plain, &model.faces, &mut g, 0.015), 2);
+        assert_eq!(
+            g.means[..3 * on],
+            before[..3 * on],
+            "Gaussians on the body moved"
+        );
+        let height = |i: usize| (g.means[3 * i + 2] - top.z) / body;
+        let at = |i: usize| Vec3::from_slice(&g.means[3 * i..3 * i + 3]);
+        assert!((height(on) - 0.01).abs() < 1e-5);
+        for i in [on + 1, on + 2] {
+            assert!((height(i) - 0.015).abs() < 1e-4, "{}", height(i));
+            let side = (at(i) - top) * Vec3::new(1.0, 1.0, 0.0);
+            assert!(side.length() < 1e-4 * body, "moved sideways by {side}");
+        }
     }
 }

@@ -288,6 +288,7 @@ impl FitOptions {
         c.non_negative("hug.reach", h.reach);
         c.count("hug.sample", h.sample, 1, 100_000_000);
         c.positive("hug.soft", h.soft);
+        c.non_negative("hug.hold", h.hold);
         let d = &self.densify;
         c.positive("densify.grad_threshold", d.grad_threshold);
         c.within(

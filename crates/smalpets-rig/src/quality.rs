@@ -75,21 +75,24 @@ pub struct MotionQuality {
 }
 
 impl MotionQuality {
+    /// Whether the motion stays within every bound: the skinning holds and the body
+    /// keeps to the ground.
+    pub fn passes(&self) -> bool {
+        self.skinning_holds() && self.grounded()
+    }
+
     /// Whether the skinning holds: the motion stays within [`MAX_OFFSET`],
     /// [`MAX_STRETCH`] and [`MAX_STRETCH_P99`].
-    pub fn passes(&self) -> bool {
+    pub fn skinning_holds(&self) -> bool {
         self.worst_offset <= MAX_OFFSET
             && self.worst_stretch <= MAX_STRETCH
             && self.stretch_p99 <= MAX_STRETCH_P99
     }
 
     /// Whether the motion keeps to the ground: planted paws within [`MAX_PAW_SLIDE`],
-    /// the body within [`MAX_PENETRATION`] of the floor. Reported beside
-    /// [`MotionQuality::passes`], not in it: playback settles every frame on the floor
-    /// and each planted paw's leg holds it where it was set down
-    /// ([`crate::motion::ground`]), which keeps every motion of the nine test fits but
-    /// one within both bounds, but `gart_walk` on a surface-sampled built-in dog still
-    /// slides a paw by 0.055 body lengths.
+    /// the body within [`MAX_PENETRATION`] of the floor. Playback settles every frame on
+    /// the floor and each planted paw's leg holds it where it was set down
+    /// ([`crate::motion::ground`]).
     pub fn grounded(&self) -> bool {
         self.paw_slide <= MAX_PAW_SLIDE && self.floor_penetration <= MAX_PENETRATION
     }
@@ -166,8 +169,8 @@ const CHECK_FRAMES: usize = 48;
 const CHECK_GAUSSIANS: usize = 4000;
 
 /// The library check as JSON (`report.json`'s `animation_check`, `motions --check
-/// --json`): how many motions pass (and keep to the ground), each motion's worst cases
-/// and verdicts, the bounds.
+/// --json`): how many motions pass every bound (and how many keep to the ground), each
+/// motion's worst cases and verdicts, the bounds.
 pub fn check_report(check: &[MotionQuality]) -> serde_json::Value {
     serde_json::json!({
         "passed": check.iter().filter(|q| q.passes()).count(),
@@ -175,6 +178,7 @@ pub fn check_report(check: &[MotionQuality]) -> serde_json::Value {
         "motions": check.iter().map(|q| {
             let mut v = serde_json::json!(q);
             v["passes"] = serde_json::json!(q.passes());
+            v["skinning_holds"] = serde_json::json!(q.skinning_holds());
             v["grounded"] = serde_json::json!(q.grounded());
             v
         }).collect::<Vec<_>>(),
@@ -188,7 +192,7 @@ pub fn check_report(check: &[MotionQuality]) -> serde_json::Value {
     })
 }
 
-/// The names of the motions in `check` that exceed the skinning bounds.
+/// The names of the motions in `check` that exceed any bound.
 pub fn failing(check: &[MotionQuality]) -> Vec<&str> {
     check
         .iter()

@@ -11,7 +11,13 @@
 //! What the mean leaves (paws that part ways: a keyed stride longer on one side, a hip
 //! sway) each leg takes up itself: its shoulder and elbow (hip and knee) turn by the
 //! least rotations (damped least squares on their linearisation) that carry its paw
-//! back onto the spot it was set down on, at the height it was set down at.
+//! back onto the spot it was set down on, at the height it was set down at (the spot
+//! of the frame it landed, not of the frame before, so that small misses do not add
+//! up). A paw the motion lifts is let go by degrees: held fully while the keyed paw is
+//! within the planted band, not at all once it is keyed [`RELEASE`] above the floor.
+//! (Held only while inside the band, a paw the motion slides forward at the band's
+//! edge, as `lie_down` stretches the front legs out, was dragged along the floor:
+//! 0.081 body lengths on the Quaternius wolf's fit; 0.001 with the fade.)
 //! The floor is the rest body's lowest point along the scene's up: where the fitted
 //! animal stood, sat or lay.
 
@@ -38,6 +44,8 @@ pub struct Ground {
 /// A paw counts as planted while its lowest point is within this many body lengths of
 /// the floor.
 const PLANTED: f32 = 0.01;
+/// Height (body lengths) at which a planted paw the motion lifts is let go entirely.
+const RELEASE: f32 = 3.0 * PLANTED;
 
 /// The lowest height of flat `verts` (`V × 3`) along `up`.
 fn lowest(verts: &[f32], up: Vec3) -> f32 {
@@ -139,6 +147,7 @@ pub fn settle(
     let mut lbs = Lbs::new();
     let mut before: Option<Vec<(f32, Vec3)>> = None;
     let mut shift = Vec3::ZERO;
+    let mut anchors: Vec<Option<(f32, Vec3)>> = vec![None; ground.paws.len()];
     let planted = |a: &(f32, Vec3), n: &(f32, Vec3)| a.0 <= PLANTED && n.0 <= PLANTED;
     for f in frames.iter_mut() {
         let mut t = Vec3::from(f.transl) + shift;
@@ -166,22 +175,46 @@ pub fn settle(
         shift -= glide;
         t += depth * ground.body * ground.up - glide;
         f.transl = t.to_array();
-        if let Some(b) = &before {
-            // Each planted paw's own glide, taken up by its leg.
+        // Each planted paw's own glide, taken up by its leg: fully while the keyed
+        // paw stays within the planted band, fading out as the motion lifts it to
+        // `RELEASE`, so a paw leaves its spot smoothly instead of dragging at the band's edge.
+        let hold: Vec<f32> = paws
+            .iter()
+            .map(|p| ((RELEASE - p.0) / (RELEASE - PLANTED)).clamp(0.0, 1.0))
+            .collect();
+        if anchors
+            .iter()
+            .zip(&hold)
+            .any(|(a, &w)| a.is_some() && w > 0.0)
+        {
             for _ in 0..LOCK_ROUNDS {
                 let posed = lbs.forward(model, f)?;
                 let now = ground.paws(&posed.verts);
                 let joints = posed.joints.clone();
-                for (p, (a, &(paw, leg))) in b.iter().zip(&ground.legs).enumerate() {
-                    if let (Some(leg), true) = (leg, planted(a, &paws[p])) {
-                        let by = a.1 - now[p].1 + (a.0 - now[p].0) * ground.body * ground.up;
+                for (p, (a, &(paw, leg))) in anchors.iter().zip(&ground.legs).enumerate() {
+                    if let (Some(leg), Some(a)) = (leg, a) {
+                        let lift = if paws[p].0 <= PLANTED {
+                            a.0 - now[p].0
+                        } else {
+                            0.0
+                        };
+                        let by = hold[p] * (a.1 - now[p].1) + lift * ground.body * ground.up;
                         reach(f, model, &joints, leg, paw, by);
                     }
                 }
             }
         }
-        // Where the paws ended, with the body now on the floor.
-        before = Some(ground.paws(&lbs.forward(model, f)?.verts));
+        // Where the paws ended, with the body now on the floor; a paw on the floor keeps
+        // the spot it was set down on, one off it lets go.
+        let ended = ground.paws(&lbs.forward(model, f)?.verts);
+        for (a, e) in anchors.iter_mut().zip(&ended) {
+            if e.0 <= PLANTED {
+                a.get_or_insert(*e);
+            } else {
+                *a = None;
+            }
+        }
+        before = Some(ended);
     }
     Ok(())
 }

@@ -100,7 +100,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
                 q.stretch_p99,
                 q.paw_slide,
                 q.floor_penetration,
-                match (q.passes(), q.grounded()) {
+                match (q.skinning_holds(), q.grounded()) {
                     (true, true) => "",
                     (true, false) => "  off the ground",
                     (false, true) => "  EXCEEDS",
@@ -109,7 +109,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             );
         }
         println!(
-            "drift: change of a Gaussian's distance to the posed body surface, in body lengths (bound {MAX_OFFSET}); stretch: scale factor (bounds {MAX_STRETCH} worst, {MAX_STRETCH_P99} p99); paw slide: farthest a planted paw glides (bound {MAX_PAW_SLIDE}); sinks: depth below the floor (bound {MAX_PENETRATION}), both in body lengths, reported, not yet enforced; @: frame at {CHECK_FPS} fps"
+            "drift: change of a Gaussian's distance to the posed body surface, in body lengths (bound {MAX_OFFSET}); stretch: scale factor (bounds {MAX_STRETCH} worst, {MAX_STRETCH_P99} p99); paw slide: farthest a planted paw glides (bound {MAX_PAW_SLIDE}); sinks: depth below the floor (bound {MAX_PENETRATION}), both in body lengths; @: frame at {CHECK_FPS} fps"
         );
     }
     let failed = failing(&check);
