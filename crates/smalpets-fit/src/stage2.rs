@@ -9,7 +9,9 @@
 //! through L_dist), so it is updated on
 //! every `BODY_EVERY`-th step, which is also when the closest-point index is rebuilt on
 //! the current posed mesh (a k-d tree over 8k faces and a query per Gaussian are the
-//! expensive part of the term).
+//! expensive part of the term). L_dist, a mean over the Gaussians, is estimated on at
+//! most [`DIST_SAMPLE`] of them per body step, a stride that starts one further each
+//! time, so that every Gaussian pulls in turn.
 
 use smalpets_core::adam::{Adam, AdamConfig};
 use smalpets_core::rng::SeededRng;
@@ -28,6 +30,23 @@ use smalpets_smal::mesh_distance::{MeshDistance, distances_in_body_lengths};
 
 /// The body is updated (and L_dist evaluated) every this-many steps.
 pub const BODY_EVERY: usize = 10;
+
+/// Most Gaussians L_dist is measured on per body step. A closest-point query costs about
+/// 2 µs on one core: all of 40–90k Gaussians on 400 body steps of a `default` fit are
+/// 12–35 million queries, about three quarters of the closest-point work that made up
+/// 12% of the profile of the three.js horse's whole fit.
+pub const DIST_SAMPLE: usize = 8192;
+
+/// Every `stride`-th point (flat `N × 3`) from `start % stride`.
+fn strided(points: &[f32], stride: usize, start: usize) -> Vec<f32> {
+    points
+        .chunks_exact(3)
+        .skip(start % stride)
+        .step_by(stride)
+        .flatten()
+        .copied()
+        .collect()
+}
 
 /// Adam groups of the free cloud, with their row strides for density control.
 const GROUPS: usize = 6;
@@ -197,7 +216,9 @@ pub fn step(
     if it.is_multiple_of(BODY_EVERY) {
         let verts = body.forward()?.to_vec();
         let md = MeshDistance::new(&verts, &body.model.faces);
-        let dist = md.loss_and_grad(&cloud.g.means, w.dist, &mut body.v_verts);
+        let stride = cloud.g.len().div_ceil(DIST_SAMPLE).max(1);
+        let sample = strided(&cloud.g.means, stride, it / BODY_EVERY);
+        let dist = md.loss_and_grad(&sample, w.dist, &mut body.v_verts);
         if let Some(o) = outline {
             let faces = &body.model.faces;
             log.loss +=
@@ -217,4 +238,19 @@ pub fn step(
         reset_opacity(&mut cloud.g, opts.densify.reset_opacity);
     }
     Ok(log)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::strided;
+
+    #[test]
+    fn the_distance_sample_takes_every_stride_th_point_from_a_moving_start() {
+        let points: Vec<f32> = (0..10).flat_map(|i| [i as f32, 0.0, 0.0]).collect();
+        let xs =
+            |start| -> Vec<f32> { strided(&points, 3, start).chunks(3).map(|p| p[0]).collect() };
+        assert_eq!(xs(0), [0.0, 3.0, 6.0, 9.0]);
+        assert_eq!(xs(4), [1.0, 4.0, 7.0]);
+        assert_eq!(strided(&points, 1, 7), points);
+    }
 }

@@ -21,13 +21,15 @@
 use smalpets_core::stats::p99;
 use smalpets_smal::mesh_distance::{MeshDistance, body_length};
 
+use crate::avatar::Avatar;
 use crate::drive::Driver;
 use crate::error::RigError;
 use crate::motion::Motion;
 use crate::motion::ground::{Ground, paw_slide};
 use crate::skinning::FaceSkinning;
 use glam::Vec3;
-use smalpets_smal::BodyModel;
+use rayon::prelude::*;
+use smalpets_smal::{BodyModel, Lbs};
 use smalpets_splat::Gaussians;
 
 /// Largest allowed change of a Gaussian's distance to the body surface, in body
@@ -201,17 +203,28 @@ pub fn failing(check: &[MotionQuality]) -> Vec<&str> {
         .collect()
 }
 
-/// Every motion of the library, measured on the driver's avatar.
-pub fn check_library(driver: &mut Driver<'_>) -> Result<Vec<MotionQuality>, RigError> {
+/// Every motion of the library, measured on `avatar`, the motions in parallel (one
+/// driver per worker: the check was one core's work, 5 s of every fit).
+pub fn check_library(model: &BodyModel, avatar: &Avatar) -> Result<Vec<MotionQuality>, RigError> {
     crate::motion::library()
-        .iter()
-        .map(|m| measure(driver, m, CHECK_FPS, CHECK_FRAMES, CHECK_GAUSSIANS))
+        .par_iter()
+        .map_init(
+            || None,
+            |driver: &mut Option<Driver<'_>>, m| {
+                let d = match driver {
+                    Some(d) => d,
+                    None => driver.insert(Driver::new(model, avatar)?),
+                };
+                measure(d, m, CHECK_FPS, CHECK_FRAMES, CHECK_GAUSSIANS)
+            },
+        )
         .collect()
 }
 
 /// Measures `motion` played at `fps` on the driver's avatar, over at most `max_frames`
 /// frames (evenly spread over one play) and at most `max_gaussians` Gaussians (evenly
-/// strided) for the surface distance; the stretch is measured on every Gaussian.
+/// strided) for the surface distance; the stretch is measured on every Gaussian of those
+/// frames, the paws and the floor on every frame.
 pub fn measure(
     driver: &mut Driver<'_>,
     motion: &Motion,
@@ -247,7 +260,16 @@ pub fn measure(
         floor_penetration: 0.0,
     };
     let ground = Ground::new(driver.model(), &avatar.rest_verts, Vec3::from(avatar.up));
-    let mut paws = Vec::new();
+    // The ground on every frame (the body alone is cheap to pose): on every
+    // `step`-th frame a paw that lifted and landed again in between would read as a
+    // slide.
+    let mut lbs = Lbs::new();
+    let mut paws = Vec::with_capacity(all.len());
+    for params in &all {
+        let verts = &lbs.forward(driver.model(), params)?.verts;
+        paws.push(ground.paws(verts));
+        q.floor_penetration = q.floor_penetration.max(ground.penetration(verts));
+    }
     let mut offsets = Vec::new();
     let mut stretches = Vec::new();
     for (f, params) in all.iter().enumerate().step_by(step) {
@@ -261,8 +283,6 @@ pub fn measure(
             stretches.push(s);
         }
         let g = g.clone();
-        paws.push(ground.paws(driver.verts()));
-        q.floor_penetration = q.floor_penetration.max(ground.penetration(driver.verts()));
         let mesh = MeshDistance::new(driver.verts(), &faces);
         for (k, &i) in sample.iter().enumerate() {
             let p = point(&g, i);

@@ -329,9 +329,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             &root,
         )?;
     }
-    let mut driver = smalpets_rig::drive::Driver::new(&model, &avatar)?;
     // The guard is part of the fit: an avatar whose motions tear is not a finished one.
-    let check = smalpets_rig::quality::check_library(&mut driver)?;
+    let check = smalpets_rig::quality::check_library(&model, &avatar)?;
     let failing = smalpets_rig::quality::failing(&check);
     report["animation_check"] = smalpets_rig::quality::check_report(&check);
     let poor_fit = reg.poor_fit || !failing.is_empty();
@@ -350,7 +349,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         &body_sheet(&data, &out.verts, &model.faces),
     )?;
     super::render::write_turntable(
-        &mut driver,
+        &mut smalpets_rig::drive::Driver::new(&model, &avatar)?,
         &avatar,
         TURNTABLE_SIZE,
         TURNTABLE_FRAMES,

@@ -5,7 +5,6 @@
 use std::path::PathBuf;
 
 use anyhow::bail;
-use smalpets_rig::drive::Driver;
 use smalpets_rig::motion::{MotionKind, library};
 use smalpets_rig::quality::{
     CHECK_FPS, MAX_OFFSET, MAX_PAW_SLIDE, MAX_PENETRATION, MAX_STRETCH, MAX_STRETCH_P99,
@@ -71,8 +70,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         return Ok(());
     };
     let (avatar, model) = open_avatar(&path, &a.smal)?;
-    let mut driver = Driver::new(&model, &avatar)?;
-    let check = check_library(&mut driver)?;
+    let check = check_library(&model, &avatar)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&check_report(&check))?);
     } else {
