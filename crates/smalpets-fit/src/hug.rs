@@ -267,8 +267,9 @@ pub fn hug(
 }
 
 /// Moves every Gaussian of `g` farther than `hold` body lengths from the body `verts`
-/// in along the line to its closest surface point, to `hold` from it; returns how many
-/// moved (none for `hold` = 0).
+/// in along the line to its closest surface point, to `hold` from it, unless it is
+/// itself larger than `hold` (its largest scale); returns how many moved (none for
+/// `hold` = 0).
 ///
 /// What the hug cannot reach (a coat's fold in the crease between thigh and belly, a
 /// tuft the smooth surface would fold to follow) sits there as far from the body as
@@ -276,8 +277,11 @@ pub fn hug(
 /// animal sits, the thigh swinging forward against the belly), the distance to the
 /// surface shrinks by up to all of that: past the animation guard's drift bound (0.02
 /// body lengths) for a Gaussian farther off than that; held at 0.015 it stays within.
-/// On the SPAR3D tabby's `default` fit that is 274 of 85k Gaussians (0.3%) and the
-/// library's worst drift 0.0230 → 0.0160.
+/// On the SPAR3D tabby's `default` fit that is 274 of 88k Gaussians (0.3%) and the
+/// library's worst drift 0.0230 → 0.0160. A large splat that far off stands for a part
+/// the body does not reach (the SPAR3D horse's far front leg, drawn by a few splats 4–6%
+/// of the body length across): moved, that part's look moved with it, and Stage II's
+/// held-out PSNR fell from 34.50 to 33.14 dB for 33 Gaussians moved.
 pub fn hold_in(verts: &[f32], faces: &[[u32; 3]], g: &mut Gaussians, hold: f32) -> usize {
     if hold <= 0.0 {
         return 0;
@@ -287,8 +291,12 @@ pub fn hold_in(verts: &[f32], faces: &[[u32; 3]], g: &mut Gaussians, hold: f32) 
     let moves: Vec<Option<Vec3>> = g
         .means
         .par_chunks_exact(3)
-        .map(|m| {
+        .zip(g.log_scales.par_chunks_exact(3))
+        .map(|(m, s)| {
             let p = Vec3::from_slice(m);
+            if s.iter().fold(f32::MIN, |a, &b| a.max(b)).exp() > limit {
+                return None;
+            }
             let hit = mesh.closest(p);
             (hit.distance > limit).then(|| {
                 let f = faces[hit.face as usize];
@@ -496,16 +504,13 @@ mod tests {
             .max_by(|a, b| a.z.total_cmp(&b.z))
             .unwrap();
         // Straight above the highest vertex, 0.01 (within the hold) and 0.05 and 0.3
-        // body lengths (beyond it): the closest point of each is that vertex.
-        for h in [0.01, 0.05, 0.3] {
+        // body lengths (beyond it): the closest point of each is that vertex. The last,
+        // 0.05 off and a tenth of the body across, is a part the body does not reach.
+        let small = (0.002 * body).ln();
+        let large = (0.1 * body).ln();
+        for (h, s) in [(0.01, small), (0.05, small), (0.3, small), (0.05, large)] {
             let p = top + Vec3::new(0.0, 0.0, h * body);
-            g.push(
-                p.to_array(),
-                [-5.0; 3],
-                [1.0, 0.0, 0.0, 0.0],
-                0.0,
-                &[0.0; 3],
-            );
+            g.push(p.to_array(), [s; 3], [1.0, 0.0, 0.0, 0.0], 0.0, &[0.0; 3]);
         }
         let before = g.means.clone();
         assert_eq!(hold_in(&plain, &model.faces, &mut g, 0.0), 0);
@@ -515,6 +520,11 @@ mod tests {
             g.means[..3 * on],
             before[..3 * on],
             "Gaussians on the body moved"
+        );
+        assert_eq!(
+            g.means[3 * (on + 3)..],
+            before[3 * (on + 3)..],
+            "the large one moved"
         );
         let height = |i: usize| (g.means[3 * i + 2] - top.z) / body;
         let at = |i: usize| Vec3::from_slice(&g.means[3 * i..3 * i + 3]);

@@ -40,9 +40,11 @@ pub struct Registration {
     /// The start pose the registration came from (a name of `starts`, `stand` for the
     /// rest pose, `known` for a body given by the caller).
     pub start_pose: String,
-    /// The start pose nearest the fitted pose (the least RMS joint rotation between
-    /// them): what the body was found doing, which need not be where it started (a
-    /// body started lying can unfold its legs into a walking animal's outlines).
+    /// What the body was found doing, which need not be where it started (a body
+    /// started lying can unfold its legs into a walking animal's outlines): here the
+    /// start pose nearest the fitted pose (the least RMS joint rotation between them);
+    /// `smalpets fit` reports the posture read off the fitted body's geometry instead
+    /// (`smalpets_rig::motion::posture::classify`), which angles can mislead.
     #[serde(default)]
     pub pose: String,
     /// Chamfer distance (RMS, scene units) after the orientation search and after

@@ -237,12 +237,19 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         },
     )?;
     show.finish();
-    let reg = &out.report.registration;
+    // What the registered body is doing, read off its geometry as the avatar's posture
+    // is (the fit crate knows no postures and names the start nearest by joint angle).
+    let mut reg = out.report.registration.clone();
+    if let Some(p) = posture::classify(&model, &reg.params, ds.up()) {
+        reg.pose = p.to_string();
+    }
+    let reg = &reg;
     if !a.quiet {
         eprintln!(
-            "registration: orientation {:?} from the {} pose, silhouette IoU {:.3}{}",
+            "registration: orientation {:?} from the {} pose, found {}, silhouette IoU {:.3}{}",
             reg.orientation,
             reg.start_pose,
+            reg.pose,
             reg.iou,
             if reg.poor_fit {
                 " — POOR FIT: is this a quadruped? check preview.png"
