@@ -65,7 +65,8 @@ pub(super) fn auto(
             Found::Several => return Err(several()),
             Found::One(fg) => fg,
         };
-        let Some(b) = bounding_box(fg.iter().copied(), done.grid.w) else {
+        let reach = faint_reach(fg, &done.prior, done.grid.w, done.grid.h);
+        let Some(b) = bounding_box(reach, done.grid.w) else {
             break;
         };
         let origin = (done.region.0 as f32, done.region.1 as f32);
@@ -103,12 +104,44 @@ fn box_iou(a: PhotoBox, b: PhotoBox) -> f32 {
     i / (area(a) + area(b) - i).max(f32::MIN_POSITIVE)
 }
 
-/// One cut over a view: its grid, the grid's photo region and scale, and what it found.
+/// One cut over a view: its grid, the grid's photo region and scale, the looks' prior
+/// on the grid, and what it found.
 struct ViewCut {
     grid: Grid,
     region: (u32, u32, u32, u32),
     scale: f32,
+    prior: Vec<f32>,
     found: Found,
+}
+
+/// The looks' probability above which a grid pixel connected to the cut's animal counts
+/// as part of it when the next look is framed.
+const FAINT: f32 = 0.15;
+
+/// The animal's pixels `fg` and every grid pixel the looks give at least [`FAINT`] that
+/// connects to them (8-neighbour): the parts the network saw faintly and the cut left
+/// out (a dark dog's head, legs and tail against a dark garden). The next look is
+/// framed on these, so that it sees the whole animal: framed on the cut alone, it saw
+/// the body again and the parts stayed lost (DAVIS libby, frame 25: the cut held the
+/// trunk only, IoU 0.43).
+fn faint_reach(fg: &[bool], prior: &[f32], w: usize, h: usize) -> Vec<bool> {
+    let mut reach = fg.to_vec();
+    let mut stack: Vec<usize> = (0..w * h).filter(|&p| fg[p]).collect();
+    while let Some(p) = stack.pop() {
+        let (x, y) = ((p % w) as isize, (p / w) as isize);
+        for (dx, dy) in (-1..=1).flat_map(|dy| (-1..=1).map(move |dx| (dx, dy))) {
+            let (qx, qy) = (x + dx, y + dy);
+            if qx < 0 || qy < 0 || qx >= w as isize || qy >= h as isize {
+                continue;
+            }
+            let q = qy as usize * w + qx as usize;
+            if !reach[q] && prior[q] >= FAINT {
+                reach[q] = true;
+                stack.push(q);
+            }
+        }
+    }
+    reach
 }
 
 /// The network's map of a region of the photo (pixels `(x0, y0, w, h)`).
@@ -166,6 +199,7 @@ fn cut(photo: &RgbaImage, view: PhotoBox, rect: Option<PhotoBox>, looks: &[Look]
         grid,
         region,
         scale,
+        prior: start.prior,
         found,
     }
 }
@@ -202,5 +236,36 @@ fn seeding(
         prior,
         weight: NET_WEIGHT,
         colour: COLOUR_WEIGHT,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_faint_reach_follows_faint_evidence_joined_to_the_animal_only() {
+        // A 9×5 grid: the cut's animal in column 1; a faint leg joined to it (columns
+        // 2–4 of row 2), a faint patch apart from it (column 7), and a trace below the
+        // threshold joining the leg to that patch (columns 5–6).
+        let (w, h) = (9, 5);
+        let mut prior = vec![0.0f32; w * h];
+        let mut fg = vec![false; w * h];
+        for y in 0..h {
+            fg[y * w + 1] = true;
+            prior[y * w + 1] = 0.9;
+            prior[y * w + 7] = 0.3;
+        }
+        for x in 2..=4 {
+            prior[2 * w + x] = 0.3;
+        }
+        for x in 5..=6 {
+            prior[2 * w + x] = 0.5 * FAINT;
+        }
+        let reach = faint_reach(&fg, &prior, w, h);
+        let want: Vec<bool> = (0..w * h)
+            .map(|p| fg[p] || (p / w == 2 && (2..=4).contains(&(p % w))))
+            .collect();
+        assert_eq!(reach, want);
     }
 }
