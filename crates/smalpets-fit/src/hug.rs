@@ -214,7 +214,7 @@ pub fn hug(
         weight.iter_mut().for_each(|x| *x = 0.0);
         for (p, hit) in hits {
             let f = faces[hit.face as usize];
-            let q: Vec3 = (0..3).map(|i| hit.bary[i] * vertex(verts, f[i])).sum();
+            let q = mesh.point(&hit);
             // A far Gaussian pulls less (Geman–McClure): a patch of the coat far off
             // the body moves it, one stray does not raise a spike.
             let r = hit.distance / (o.soft * body);
@@ -299,8 +299,7 @@ pub fn hold_in(verts: &[f32], faces: &[[u32; 3]], g: &mut Gaussians, hold: f32) 
             }
             let hit = mesh.closest(p);
             (hit.distance > limit).then(|| {
-                let f = faces[hit.face as usize];
-                let q: Vec3 = (0..3).map(|i| hit.bary[i] * vertex(verts, f[i])).sum();
+                let q = mesh.point(&hit);
                 q + (p - q) * (limit / hit.distance)
             })
         })

@@ -125,6 +125,12 @@ impl<'a> MeshDistance<'a> {
         best
     }
 
+    /// Where `hit` lies on this mesh.
+    pub fn point(&self, hit: &SurfacePoint) -> Vec3 {
+        let f = self.faces[hit.face as usize];
+        (0..3).map(|i| hit.bary[i] * vertex(self.verts, f[i])).sum()
+    }
+
     /// L = mean over points of ‖p − closest(p)‖; adds `weight · ∂L/∂verts` into
     /// `v_verts` (the points receive no gradient, as the paper prescribes).
     pub fn loss_and_grad(&self, points: &[f32], weight: f32, v_verts: &mut [f32]) -> f32 {
@@ -147,7 +153,7 @@ impl<'a> MeshDistance<'a> {
                 continue;
             }
             let f = self.faces[hit.face as usize];
-            let q: Vec3 = (0..3).map(|i| hit.bary[i] * vertex(self.verts, f[i])).sum();
+            let q = self.point(&hit);
             let dir = (p - q) / hit.distance;
             for i in 0..3 {
                 let g = -scale * hit.bary[i] * dir;

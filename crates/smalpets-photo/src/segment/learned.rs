@@ -17,7 +17,7 @@ use smalpets_models::SaliencyNet;
 use smalpets_models::saliency::SaliencyMap;
 
 use super::components::Found;
-use super::grabcut::{Grid, Seed, Seeding, grabcut};
+use super::grabcut::{Grid, Seed, Seeding, grabcut, neighbours};
 use super::region::{PhotoBox, area, grid_of, grown, in_grid, in_photo, whole_pixels};
 use super::{AUTO_BOX_MARGIN, ROUNDS, ZOOM_MARGIN, components, finish, frame};
 use crate::PhotoError;
@@ -128,13 +128,7 @@ fn faint_reach(fg: &[bool], prior: &[f32], w: usize, h: usize) -> Vec<bool> {
     let mut reach = fg.to_vec();
     let mut stack: Vec<usize> = (0..w * h).filter(|&p| fg[p]).collect();
     while let Some(p) = stack.pop() {
-        let (x, y) = ((p % w) as isize, (p / w) as isize);
-        for (dx, dy) in (-1..=1).flat_map(|dy| (-1..=1).map(move |dx| (dx, dy))) {
-            let (qx, qy) = (x + dx, y + dy);
-            if qx < 0 || qy < 0 || qx >= w as isize || qy >= h as isize {
-                continue;
-            }
-            let q = qy as usize * w + qx as usize;
+        for (q, _) in neighbours(p, w, h) {
             if !reach[q] && prior[q] >= FAINT {
                 reach[q] = true;
                 stack.push(q);

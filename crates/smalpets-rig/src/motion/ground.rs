@@ -14,8 +14,8 @@
 //! back onto the spot it was set down on, at the height it was set down at (the spot
 //! of the frame it landed, not of the frame before, so that small misses do not add
 //! up). A paw the motion lifts is let go by degrees: held fully while the keyed paw is
-//! within the planted band, not at all once it is keyed 3% of the body length above the floor.
-//! (Held only while inside the band, a paw the motion slides forward at the band's
+//! within the planted band, not at all once it is keyed 3% of the body length above
+//! the floor. (Held only while inside the band, a paw the motion slides forward at the band's
 //! edge, as `lie_down` stretches the front legs out, was dragged along the floor:
 //! 0.081 body lengths on the Quaternius wolf's fit; 0.001 with the fade.)
 //! The floor is the rest body's lowest point along the scene's up: where the fitted
