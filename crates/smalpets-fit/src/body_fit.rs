@@ -443,18 +443,19 @@ impl<'m> BodyFitter<'m> {
     }
 
     /// A discrete search over each leg's swing (rotation of its shoulder or hip about
-    /// the body's lateral axis) and fold (of its elbow or knee), from where the leg is
-    /// and from where it started (the whole leg reset to the start pose, so a leg the
-    /// gradient has tucked away can come out straight), scored by the mean hard IoU
+    /// the body's lateral axis, up to a radian either way) and fold (of its elbow or
+    /// knee), from where the leg is, from where it started and from straight (the whole
+    /// leg reset to the start pose or to the rest pose, so a leg the gradient or the
+    /// start pose has tucked away can come out straight), scored by the mean hard IoU
     /// over `views` of `outlines`; a leg moves only when a swing explains more of the
     /// outlines by [`SWING_GAIN`]. Gradient descent on the silhouette cannot do this: a
     /// body leg away from its asset leg (straight down where a walking animal's leg is
-    /// swung forward) has no gradient towards an outline it does not touch. The score
-    /// is the whole body's mean IoU, so a leg whose outline is a small part of every
-    /// view is found only once the rest of the body fits (the SPAR3D horse's far front
-    /// leg, folded under the chest, is not: its straight candidates scored below the
-    /// fold on a body at 0.68 mean IoU). The found pose becomes the pose the fit is
-    /// held near. Returns how many leg moves were kept.
+    /// swung forward) has no gradient towards an outline it does not touch. The SPAR3D
+    /// horse's far front leg reaches forward about 50° to the ground: with swings of
+    /// at most 0.6 rad it stayed under the chest (held-out body IoU 0.833); straight
+    /// and swung up to 1 rad it covers its outline's upper half and the fit takes it
+    /// from there (0.860). The found pose becomes the pose the fit is held near.
+    /// Returns how many leg moves were kept.
     pub fn swing_legs(
         &mut self,
         outlines: &[Outline],
@@ -467,14 +468,14 @@ impl<'m> BodyFitter<'m> {
                 Some([j(0)?, j(1)?, j(2)?, j(3)?])
             })
             .collect();
-        let tries: Vec<(bool, f32, f32)> = [false, true]
+        let tries: Vec<(LegFrom, f32, f32)> = [LegFrom::Current, LegFrom::Start, LegFrom::Rest]
             .into_iter()
-            .flat_map(|from_start| {
+            .flat_map(|from| {
                 SWINGS
                     .into_iter()
-                    .flat_map(move |s| FOLDS.into_iter().map(move |f| (from_start, s, f)))
+                    .flat_map(move |s| FOLDS.into_iter().map(move |f| (from, s, f)))
             })
-            .filter(|&(from_start, s, f)| from_start || (s, f) != (0.0, 0.0))
+            .filter(|&(from, s, f)| from != LegFrom::Current || (s, f) != (0.0, 0.0))
             .collect();
         let mut best = self.coverage_iou(outlines, views)?;
         let mut moved = 0;
@@ -482,12 +483,14 @@ impl<'m> BodyFitter<'m> {
             for chain in &chains {
                 let start = self.params.pose.clone();
                 let mut found = None;
-                for &(from_start, swing, fold) in &tries {
+                for &(from, swing, fold) in &tries {
                     self.params.pose.clone_from(&start);
-                    if from_start {
-                        for &j in chain {
-                            self.params.pose[3 * j..3 * j + 3]
-                                .copy_from_slice(&self.start_pose[3 * j..3 * j + 3]);
+                    for &j in chain {
+                        let r = &mut self.params.pose[3 * j..3 * j + 3];
+                        match from {
+                            LegFrom::Current => {}
+                            LegFrom::Start => r.copy_from_slice(&self.start_pose[3 * j..3 * j + 3]),
+                            LegFrom::Rest => r.fill(0.0),
                         }
                     }
                     turn_about_lateral(&mut self.params.pose, chain[0], swing);
@@ -593,9 +596,20 @@ impl<'m> BodyFitter<'m> {
     }
 }
 
+/// Where a leg's swing search starts: the leg as the fit left it, as the start pose
+/// had it, or straight as in the rest pose (a start pose's lifted, folded leg where
+/// the animal's is planted).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum LegFrom {
+    Current,
+    Start,
+    Rest,
+}
+
 /// Swings tried at a leg's top joint and folds at its second, radians (+: the paw
-/// backwards, as the body's +y rotation turns it).
-const SWINGS: [f32; 7] = [-0.6, -0.4, -0.2, 0.0, 0.2, 0.4, 0.6];
+/// backwards, as the body's +y rotation turns it). A walking or trotting animal's
+/// leg reaches up to about a radian from the vertical.
+const SWINGS: [f32; 11] = [-1.0, -0.8, -0.6, -0.4, -0.2, 0.0, 0.2, 0.4, 0.6, 0.8, 1.0];
 const FOLDS: [f32; 3] = [-0.4, 0.0, 0.4];
 /// Passes over the four legs: a second pass lets a leg settle once the others have
 /// moved out of its outline.

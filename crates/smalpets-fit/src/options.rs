@@ -94,6 +94,11 @@ pub struct LossWeights {
     /// Weight of the body mesh's own silhouette term in Stage I and in Stage II's body
     /// updates (1 − soft IoU against the view's mask, [`crate::body_fit::OutlineTerm`]),
     /// which keeps the body on the outlines while the Gaussians pull on it; 0 disables it.
+    /// Stage I's splats lie on the body, so every outline pixel the body misses is a
+    /// background pixel in its renders: on the InstantMesh cat, Stage I held-out PSNR
+    /// 25.2 / 26.0 / 27.1 / 27.9 dB at weights 1 / 3 / 6 / 10, and the SPAR3D horse
+    /// 27.1 dB at 6 (body IoU 0.86 → 0.89); 6 keeps the photometric term in charge of
+    /// the body inside the outline.
     pub body_mask: f32,
 }
 
@@ -109,7 +114,7 @@ impl Default for LossWeights {
             dist: 10.0,
             scale: 1.0,
             mask: 0.1,
-            body_mask: 1.0,
+            body_mask: 6.0,
         }
     }
 }

@@ -6,7 +6,10 @@
 //! pulled off the surface it sat on, and a stretched face sum grows it. Both are
 //! measured against the rest pose: the offset is the change of a Gaussian's distance to
 //! the nearest point of the body mesh (posed vs rest), in body lengths (the rest mesh's
-//! largest bounding-box side); the stretch is the factor `max(s, 1/s)` its scales were
+//! largest bounding-box side), over every face ([`MeshDistance::closest_exact`]: the
+//! nearest-centroid candidates miss a large torso face when a swung leg's small faces
+//! crowd in, which read as 0.025 of drift on Gaussians that stayed on their faces);
+//! the stretch is the factor `max(s, 1/s)` its scales were
 //! multiplied by. [`MAX_OFFSET`] and [`MAX_STRETCH`] bound the worst Gaussian of any
 //! frame, [`MAX_STRETCH_P99`] the 99th percentile: a few Gaussians on the most stretched
 //! faces (between a raised leg and the chest) may grow, the coat as a whole may not.
@@ -245,7 +248,7 @@ pub fn measure(
     let rest_mesh = MeshDistance::new(&avatar.rest_verts, &faces);
     let d0: Vec<f32> = sample
         .iter()
-        .map(|&i| rest_mesh.closest(point(&rest, i)).distance)
+        .map(|&i| rest_mesh.closest_exact(point(&rest, i)).distance)
         .collect();
     let mut q = MotionQuality {
         motion: motion.name().to_string(),
@@ -287,7 +290,7 @@ pub fn measure(
         for (k, &i) in sample.iter().enumerate() {
             let p = point(&g, i);
             let off = if p.is_finite() {
-                (mesh.closest(p).distance - d0[k]).abs() / body
+                (mesh.closest_exact(p).distance - d0[k]).abs() / body
             } else {
                 f32::INFINITY
             };

@@ -74,6 +74,9 @@ pub struct MeshDistance<'a> {
     verts: &'a [f32],
     faces: &'a [[u32; 3]],
     tree: kiddo::ImmutableKdTree<f32, 3>,
+    /// The farthest any face's vertex lies from its centroid: a face with a point
+    /// within `d` of a query has its centroid within `d + reach` of it.
+    reach: f32,
 }
 
 /// Where a point's closest surface point is.
@@ -87,18 +90,31 @@ pub struct SurfacePoint {
 impl<'a> MeshDistance<'a> {
     /// Indexes the mesh (`verts` flat `V × 3`).
     pub fn new(verts: &'a [f32], faces: &'a [[u32; 3]]) -> Self {
+        let mut reach = 0.0f32;
         let centroids: Vec<[f32; 3]> = faces
             .iter()
             .map(|f| {
-                let [a, b, c] = f.map(|k| vertex(verts, k));
-                ((a + b + c) / 3.0).to_array()
+                let corners = f.map(|k| vertex(verts, k));
+                let c = (corners[0] + corners[1] + corners[2]) / 3.0;
+                for v in corners {
+                    reach = reach.max((v - c).length());
+                }
+                c.to_array()
             })
             .collect();
         let tree = kiddo::ImmutableKdTree::new_from_slice(&centroids);
-        Self { verts, faces, tree }
+        Self {
+            verts,
+            faces,
+            tree,
+            reach,
+        }
     }
 
-    /// The closest surface point to `p` among the candidate faces.
+    /// The closest surface point to `p` among the candidate faces: the faces nearest
+    /// by centroid. Where a large face lies beside small ones (a torso face beside a
+    /// leg swung against it) the small faces' centroids can fill the candidates and the
+    /// large face's nearer point is missed; [`Self::closest_exact`] does not miss it.
     pub fn closest(&self, p: Vec3) -> SurfacePoint {
         let mut best = SurfacePoint {
             face: 0,
@@ -109,20 +125,41 @@ impl<'a> MeshDistance<'a> {
             .tree
             .nearest_n::<SquaredEuclidean>(&p.to_array(), CANDIDATES)
         {
-            let f = self.faces[nb.item as usize];
-            let [a, b, c] = f.map(|k| vertex(self.verts, k));
-            let bary = closest_point_barycentric(p, a, b, c);
-            let q = bary[0] * a + bary[1] * b + bary[2] * c;
-            let d = (p - q).length();
-            if d < best.distance {
-                best = SurfacePoint {
-                    face: nb.item as u32,
-                    bary,
-                    distance: d,
-                };
-            }
+            self.try_face(p, nb.item as u32, &mut best);
         }
         best
+    }
+
+    /// The closest surface point to `p` over every face: [`Self::closest`], then each
+    /// face whose centroid is near enough to hold a closer point (within the distance
+    /// found plus the mesh's largest centroid-to-vertex reach). For measures, where a
+    /// missed face reads as drift that did not happen; the training terms keep the
+    /// candidate query, which is the cost of their steps.
+    pub fn closest_exact(&self, p: Vec3) -> SurfacePoint {
+        let mut best = self.closest(p);
+        let r = best.distance + self.reach;
+        for nb in self
+            .tree
+            .within_unsorted::<SquaredEuclidean>(&p.to_array(), r * r)
+        {
+            self.try_face(p, nb.item as u32, &mut best);
+        }
+        best
+    }
+
+    /// Keeps face `face` in `best` if its closest point to `p` is nearer.
+    fn try_face(&self, p: Vec3, face: u32, best: &mut SurfacePoint) {
+        let [a, b, c] = self.faces[face as usize].map(|k| vertex(self.verts, k));
+        let bary = closest_point_barycentric(p, a, b, c);
+        let q = bary[0] * a + bary[1] * b + bary[2] * c;
+        let distance = (p - q).length();
+        if distance < best.distance {
+            *best = SurfacePoint {
+                face,
+                bary,
+                distance,
+            };
+        }
     }
 
     /// Where `hit` lies on this mesh.
@@ -228,6 +265,49 @@ mod tests {
             }
             assert!(got <= best + 1e-5, "{got} > sampled {best}");
             assert!(best - got < 0.02, "{got} far below sampled {best}");
+        }
+    }
+
+    #[test]
+    fn the_exact_query_finds_a_large_face_that_small_ones_crowd_out() {
+        // One large triangle in z = 0 and, 0.3 above its corner region, a fan of 30
+        // small ones: their centroids are nearer a point just above the large face than
+        // its own far centroid, so they fill the candidates.
+        let mut v = vec![0.0, 0.0, 0.0, 10.0, 0.0, 0.0, 0.0, 10.0, 0.0];
+        let mut f = vec![[0u32, 1, 2]];
+        for i in 0..30u32 {
+            let (x, y) = (0.5 + 0.05 * i as f32, 0.5);
+            let k = v.len() as u32 / 3;
+            v.extend_from_slice(&[x, y, 0.3, x + 0.04, y, 0.3, x, y + 0.04, 0.3]);
+            f.push([k, k + 1, k + 2]);
+        }
+        let md = MeshDistance::new(&v, &f);
+        let p = Vec3::new(1.0, 0.4, 0.05);
+        let fast = md.closest(p);
+        let exact = md.closest_exact(p);
+        assert_ne!(
+            fast.face, 0,
+            "the case must crowd the large face out of the candidates"
+        );
+        assert_eq!(exact.face, 0);
+        assert!((exact.distance - 0.05).abs() < 1e-5, "{}", exact.distance);
+        // On points of every kind the exact query is never farther than brute force.
+        let mut r = seeded(3);
+        for _ in 0..200 {
+            let p = Vec3::new(r.random(), r.random(), r.random()) * 3.0 - Vec3::splat(0.5);
+            let brute = (0..f.len() as u32)
+                .map(|face| {
+                    let mut b = SurfacePoint {
+                        face,
+                        bary: [1.0, 0.0, 0.0],
+                        distance: f32::INFINITY,
+                    };
+                    md.try_face(p, face, &mut b);
+                    b.distance
+                })
+                .fold(f32::INFINITY, f32::min);
+            let got = md.closest_exact(p).distance;
+            assert!((got - brute).abs() < 1e-6, "{got} vs brute force {brute}");
         }
     }
 
