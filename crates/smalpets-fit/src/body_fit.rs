@@ -482,8 +482,26 @@ impl<'m> BodyFitter<'m> {
         for _ in 0..SWING_ROUNDS {
             for chain in &chains {
                 let start = self.params.pose.clone();
+                // A search origin that puts the leg where an earlier one did repeats
+                // its tries, none of which can then clear the gain again.
+                let leg = |pose: &[f32]| -> Vec<f32> {
+                    chain
+                        .iter()
+                        .flat_map(|&j| pose[3 * j..3 * j + 3].to_vec())
+                        .collect()
+                };
+                let (now, started) = (leg(&start), leg(&self.start_pose));
+                let straight = vec![0.0; now.len()];
+                let repeats = |from: LegFrom| match from {
+                    LegFrom::Current => false,
+                    LegFrom::Start => started == now,
+                    LegFrom::Rest => straight == now || straight == started,
+                };
                 let mut found = None;
                 for &(from, swing, fold) in &tries {
+                    if repeats(from) {
+                        continue;
+                    }
                     self.params.pose.clone_from(&start);
                     for &j in chain {
                         let r = &mut self.params.pose[3 * j..3 * j + 3];
