@@ -19,6 +19,7 @@ use crate::hug::HugReport;
 use crate::options::FitOptions;
 use crate::photo_step::{PhotoStep, Quality};
 use crate::register::{Registration, StartPose, register, register_known, silhouette_iou};
+use crate::unseen::UnseenReport;
 use crate::{stage1, stage2};
 
 /// A progress event for the caller's display.
@@ -61,6 +62,9 @@ pub struct FitReport {
     pub hug: HugReport,
     /// Silhouette IoU of the final (hugged) body on the held-out views.
     pub final_body_iou: f32,
+    /// The Gaussians no training view showed, recoloured from their neighbours
+    /// ([`crate::unseen`]).
+    pub unseen: UnseenReport,
 }
 
 /// The fitted avatar before skinning is baked.
@@ -448,6 +452,7 @@ pub fn fit_from(
         .verts
         .clone();
     hug.held_in = crate::hug::hold_in(&verts, &model.faces, &mut g2, opts.hug.hold);
+    let unseen = crate::unseen::recolour_unseen(&mut g2, data, eval_opts.eps2d)?;
     let q2 = photo.evaluate(&g2, &data.test_views(), &eval_opts)?;
     progress(Progress {
         stage: "stage2",
@@ -476,6 +481,7 @@ pub fn fit_from(
             stage2: stage2_report,
             hug,
             final_body_iou,
+            unseen,
         },
     })
 }

@@ -36,6 +36,7 @@ pub mod silhouette;
 pub mod splat_reg;
 pub mod stage1;
 pub mod stage2;
+pub mod unseen;
 
 /// Why a fit could not run.
 #[derive(Debug, thiserror::Error)]

@@ -295,6 +295,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         },
         "final_body_iou": out.report.final_body_iou,
         "hug": out.report.hug,
+        "unseen": out.report.unseen,
         "binding": binding,
         "options": opts,
     });
