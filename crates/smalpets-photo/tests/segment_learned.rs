@@ -63,7 +63,7 @@ fn learned_automatic_masks_match_the_human_masks() {
     // the network is unsure of the body; people standing out more than the dog beside
     // them). The floors are a few points below what it reaches, so that a regression
     // fails: raise them as the method improves.
-    assert!(all >= 0.75, "mean IoU {all:.3} is below 0.75");
+    assert!(all >= 0.78, "mean IoU {all:.3} is below 0.78");
     assert!(oxford >= 0.85, "Oxford mean IoU {oxford:.3} is below 0.85");
-    assert!(davis >= 0.70, "DAVIS mean IoU {davis:.3} is below 0.70");
+    assert!(davis >= 0.75, "DAVIS mean IoU {davis:.3} is below 0.75");
 }

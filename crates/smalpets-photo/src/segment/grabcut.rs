@@ -32,13 +32,18 @@ pub enum Seed {
 
 /// Where GrabCut starts: a seed per pixel and a spatial prior (a foreground probability
 /// per pixel, added to the unary terms as `−weight · log prior`); the colour models'
-/// −log likelihoods enter scaled by `colour` (1 in the paper; less where the prior is
-/// the better judge, as a trained network's map is).
+/// −log likelihoods enter scaled by `colour` (1 in the paper). With `sure` above 0 the
+/// first colour models learn only from the pixels the prior is sure of (foreground at
+/// `1 − sure` or more, background at `sure` or less), not from every seed: a network's
+/// unsure band (a flower by the dog's back, the dog's head past a post) is then judged
+/// by colours the network vouched for. Later rounds learn from the labelling, as in the
+/// paper.
 pub struct Seeding {
     pub seeds: Vec<Seed>,
     pub prior: Vec<f32>,
     pub weight: f32,
     pub colour: f32,
+    pub sure: f32,
 }
 
 /// The 8 neighbours `(q, edge length)` of pixel `p` on a `w`×`h` grid.
@@ -109,14 +114,32 @@ pub fn grabcut(grid: &Grid, start: &Seeding, rounds: usize) -> Cut {
         .map(|&s| s == Seed::ProbablyForeground)
         .collect();
     let (mut gf, mut gb): (Option<Gmm>, Option<Gmm>) = (None, None);
-    for _ in 0..rounds {
+    for round in 0..rounds {
+        let sure = |p: f32, want: bool| {
+            round > 0
+                || if want {
+                    p >= 1.0 - start.sure
+                } else {
+                    p <= start.sure
+                }
+        };
+        // A side the prior is nowhere sure of learns from all its pixels.
         let split = |want: bool| -> Vec<Lab> {
-            grid.lab
-                .iter()
-                .zip(&fg)
-                .filter(|(_, f)| **f == want)
-                .map(|(c, _)| *c)
-                .collect()
+            let side = |strict: bool| -> Vec<Lab> {
+                grid.lab
+                    .iter()
+                    .zip(&fg)
+                    .zip(&start.prior)
+                    .filter(|((_, f), p)| **f == want && (!strict || sure(**p, want)))
+                    .map(|((c, _), _)| *c)
+                    .collect()
+            };
+            let strict = side(true);
+            if strict.is_empty() {
+                side(false)
+            } else {
+                strict
+            }
         };
         let (Some(f), Some(b)) = (
             Gmm::fit(&split(true), COMPONENTS, gf.as_ref()),
@@ -199,6 +222,7 @@ mod tests {
             seeds,
             weight: 0.0,
             colour: 1.0,
+            sure: 0.0,
         };
         let cut = grabcut(&grid, &start, 5);
         assert_eq!(cut.fg, disc);

@@ -1,7 +1,8 @@
 //! Automatic segmentation with a learned salient-object map (U²-Net, `smalpets-models`)
 //! fused into the colour graph cut: the network's probability is GrabCut's spatial prior
-//! and its seeds, the colour models (down-weighted: on a dark dog in a dark garden they
-//! lose the body) and the contrast-sensitive edges place the outline, and the frame and
+//! and its seeds, the colour models (learnt first from what the network is sure of, so
+//! that they judge its unsure band) and the contrast-sensitive edges place the outline,
+//! and the frame and
 //! a drawn rectangle work as in the weight-free path. The animal is then chosen among
 //! the cut's components ([`components::animal`]): what the network is surest of, with the
 //! pieces an occluder cut off it. The network sees the photo squashed to 320×320, so a
@@ -28,12 +29,20 @@ use crate::mask_box::bounding_box;
 /// human-masked photos rose from 0.749 (4) to 0.763 (20)
 /// and no further at 50 or 100.
 const NET_WEIGHT: f32 = 20.0;
-/// Weight of the colour models' likelihoods: below GrabCut's 1, the network outranks them.
-const COLOUR_WEIGHT: f32 = 0.5;
+/// Weight of the colour models' likelihoods, a quarter of the network's: learnt from
+/// what the network is sure of ([`SURE`]), colour settles its unsure band. Over the
+/// human-masked photos (mean IoU): 0.779 at 0.5 learnt from every seed, 0.784 at 1; with
+/// [`SURE`] 0.790 at 1, 0.797 at 2, 0.801 at 5, and no further at 10 (nor at 10 with the
+/// network's weight doubled, the same ratio).
+const COLOUR_WEIGHT: f32 = 5.0;
+/// The first colour models learn from pixels the looks give at least 1 − `SURE` (the
+/// animal) or at most `SURE` (the scene); 0.08 and 0.25 measured within 0.002 of 0.15.
+const SURE: f32 = 0.15;
 /// The prior is kept off 0 and 1, so colour and edges can still move the outline.
 const NET_FLOOR: f32 = 0.02;
-/// Most zoomed looks after the first (a third changed nothing).
-const NET_PASSES: usize = 2;
+/// Most zoomed looks after the first. A second zoomed look gained 0.003 of mean IoU
+/// (0.798 → 0.801) for about 1.2 s more per DAVIS frame, past the 3 s a photo may take.
+const NET_PASSES: usize = 1;
 /// A zoomed look pays when it shows the network the animal at this factor or more.
 const NET_ZOOM_GAIN: f32 = 1.5;
 
@@ -230,6 +239,7 @@ fn seeding(
         prior,
         weight: NET_WEIGHT,
         colour: COLOUR_WEIGHT,
+        sure: SURE,
     }
 }
 

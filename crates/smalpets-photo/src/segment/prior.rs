@@ -55,6 +55,7 @@ pub fn from_saliency(grid: &Grid) -> Seeding {
             .collect(),
         weight: SALIENCY_WEIGHT,
         colour: 1.0,
+        sure: 0.0,
     }
 }
 
@@ -108,6 +109,7 @@ fn boxed(
         prior,
         weight,
         colour: 1.0,
+        sure: 0.0,
     }
 }
 
