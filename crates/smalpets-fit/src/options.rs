@@ -163,9 +163,12 @@ pub struct FitOptions {
 impl FitOptions {
     /// The options of a preset.
     pub fn preset(preset: Preset) -> Self {
+        // `default`'s Stage I is 3000 iterations: at 2000 the InstantMesh cartoon cat's
+        // bound Gaussians were still learning (held-out 25.88 dB, 26.33 at 3000), below
+        // the paper's 26.6 dB that the body fit is held to.
         let (stage1_iters, stage2_iters, densify_until, image_size, sh_degree) = match preset {
             Preset::Fast => (150, 150, 100, 64, 0),
-            Preset::Default => (2000, 4000, 2500, 128, 1),
+            Preset::Default => (3000, 4000, 2500, 128, 1),
             Preset::Paper => (15_000, 25_000, 15_000, 512, 3),
         };
         Self {
