@@ -7,6 +7,7 @@
 use std::path::{Path, PathBuf};
 
 use image::{RgbaImage, imageops};
+use tract_linalg::multithread::{Executor, multithread_tract_scope};
 use tract_onnx::prelude::*;
 
 use crate::ModelError;
@@ -119,7 +120,12 @@ impl SaliencyNet {
             source,
         };
         let tensor = Tensor::from_shape(&[1, 3, SIDE, SIDE], &input).map_err(run)?;
-        let out = self.plan.run(tvec!(tensor.into())).map_err(run)?;
+        // On rayon's pool, so that the matrix products use every core `--threads` allows
+        // (tract runs single-threaded unless told).
+        let out = multithread_tract_scope(Executor::RayonGlobal, || {
+            self.plan.run(tvec!(tensor.into()))
+        })
+        .map_err(run)?;
         let view = out[0].to_plain_array_view::<f32>().map_err(run)?;
         let mut values: Vec<f32> = view.iter().take(SIDE * SIDE).copied().collect();
         let lo = values.iter().copied().fold(f32::INFINITY, f32::min);
