@@ -41,10 +41,10 @@ use smalpets_splat::Gaussians;
 /// library: at most 0.3%.)
 pub const MAX_OFFSET: f32 = 0.02;
 /// Largest allowed scale factor of any one Gaussian (either way). LBS stretches the
-/// faces where a limb meets the body: the library's deepest poses (a paw raised to
-/// shake, the legs folded to lie down) grow a handful of Gaussians there by 2–3×
-/// (give_paw on the fast-fitted demo dog: 3.0, on a surface-sampled dog: 2.5). 3.5× is
-/// the bound: beyond it a splat becomes a visible blob.
+/// faces where a limb meets the body: the library's deepest poses (a gallop's
+/// stride, a paw raised to shake, the legs folded to lie down) grow a handful of
+/// Gaussians there by 2–3× (on the demo dog: lie_down 2.0, give_paw 2.0, gallop 1.5).
+/// 3.5× is the bound: beyond it a splat becomes a visible blob.
 pub const MAX_STRETCH: f32 = 3.5;
 /// Largest allowed 99th percentile of the scale factor over all Gaussians and frames:
 /// the coat as a whole keeps its grain. Measured on the library (built-in dog): 1.02

@@ -105,3 +105,64 @@ fn leg_length_direction_lengthens_the_legs_and_presets_differ() {
     println!("heights: cat {cat:.3}, dog {h0:.3}, horse {horse:.3}");
     assert!(horse > 1.5 * cat);
 }
+
+/// Opposite swings of the two front legs (a gallop's stride) must not tear the skin
+/// between them: no vertex under the chest or at the groin touches two sibling parts
+/// (before, 52 did, and one edge joined a vertex following the left leg to one
+/// following the right), and with the front legs swung 90° each way, further apart
+/// than any library motion takes them, the skinning stretch √(L/L₀) of the worst face
+/// stays within the animation guard's 3.5 (`smalpets_rig::quality::MAX_STRETCH`;
+/// before: 3.53, after: 2.42).
+#[test]
+fn sibling_limbs_never_touch_and_opposite_swings_do_not_tear_the_chest() {
+    let model = quadruped::builtin();
+    let parts = model.face_parts.as_ref().expect("part labels");
+    let mut touching = vec![Vec::new(); model.num_verts()];
+    for (f, &p) in model.faces.iter().zip(parts) {
+        for &v in f {
+            if !touching[v as usize].contains(&p) {
+                touching[v as usize].push(p);
+            }
+        }
+    }
+    let siblings = touching
+        .iter()
+        .filter(|ps| {
+            ps.iter().enumerate().any(|(i, &a)| {
+                ps[i + 1..].iter().any(|&b| {
+                    model.parents[a as usize] >= 0
+                        && model.parents[a as usize] == model.parents[b as usize]
+                })
+            })
+        })
+        .count();
+
+    let mut p = BodyParams::zeros(model);
+    let swing = 90f32.to_radians();
+    for (leg, sign) in [("LLeg1", 1.0), ("RLeg1", -1.0)] {
+        let j = model.joint_index(leg).unwrap();
+        p.pose[3 * j + 1] = sign * swing;
+    }
+    let mut lbs = Lbs::new();
+    let rest = lbs
+        .forward(model, &BodyParams::zeros(model))
+        .unwrap()
+        .verts
+        .clone();
+    let posed = lbs.forward(model, &p).unwrap().verts.clone();
+    let edge_sum = |v: &[f32], f: &[u32; 3]| {
+        let q = |k: u32| glam::Vec3::from_slice(&v[3 * k as usize..3 * k as usize + 3]);
+        (0..3)
+            .map(|e| (q(f[e]) - q(f[(e + 1) % 3])).length())
+            .sum::<f32>()
+    };
+    let worst = model
+        .faces
+        .iter()
+        .map(|f| edge_sum(&posed, f) / edge_sum(&rest, f))
+        .fold(0.0f32, f32::max);
+    let stretch = worst.sqrt();
+    println!("worst face stretch under opposite 90° front-leg swings: {stretch:.2}");
+    assert_eq!(siblings, 0, "vertices touching two sibling parts");
+    assert!(stretch <= 3.5, "a face stretched {stretch:.2}×");
+}

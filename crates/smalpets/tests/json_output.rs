@@ -52,12 +52,13 @@ fn inspecting_commands_print_json() {
 
     let model = smalpets_smal::quadruped::builtin();
     let params = smalpets_smal::BodyParams::zeros(model);
-    let avatar = smalpets_rig::drive::surface_avatar(model, &params, 300, 1).unwrap();
+    // Enough Gaussians that the check's 99th percentiles are not a handful of splats.
+    let avatar = smalpets_rig::drive::surface_avatar(model, &params, 2000, 1).unwrap();
     let path = dir.path().join("avatar.safetensors");
     avatar.save(&path).unwrap();
     let path = path.to_str().unwrap();
     let info = json(&["info", "--json", path]);
-    assert_eq!(info["gaussians"], 300);
+    assert_eq!(info["gaussians"], 2000);
     assert_eq!(info["posture"], "stand");
     let check = json(&["motions", "--check", path, "--json"]);
     let motions = check["motions"].as_array().unwrap();

@@ -5,7 +5,8 @@
 //! How it is made: `skeleton` lays out tapered capsules for torso, legs, neck, head,
 //! jaw, ears and tail from ten named proportions; `field` smooth-unions them into one
 //! implicit surface; `mesher` turns that into a closed manifold mesh once, at the
-//! reference proportions (a medium dog); faces take the part of their nearest capsule.
+//! reference proportions (a medium dog); faces take the part of their nearest capsule,
+//! with a strip of the parent wherever two sibling parts would touch.
 //! `deform` carries that one mesh to other proportions, so every shape direction is
 //! the displacement per unit of one named proportion ([`SHAPE_PARAMS`]) and the family
 //! presets cat, dog and horse are β vectors ([`FAMILY_PRESETS`]).
@@ -35,6 +36,13 @@ pub const NAME: &str = "built-in quadruped";
 
 /// Grid step of the mesher, in model units (body ≈ 1 long): ~5k vertices.
 const GRID_STEP: f32 = 0.016;
+/// Half the width of the parent's strip between two sibling parts that would touch
+/// (see `separate_siblings`): one grid step. On a 20k-Gaussian surface avatar, one step
+/// against two: the 99th-percentile stretch of lie_down (both front legs folding
+/// together, which a wider strip holds back) 1.458 against 1.513 (bound 1.5; 1.456
+/// with no strip), sit 1.194 against 1.211 (1.260), give_paw 1.260 against 1.282
+/// (1.340).
+const SIBLING_GAP: f32 = GRID_STEP;
 /// Relaxation rounds after meshing.
 const RELAX_ITERATIONS: usize = 4;
 
@@ -158,7 +166,71 @@ fn label_faces(
         parts[i] = p;
         parts[partner] = mirror_part[p as usize];
     }
+    separate_siblings(&mesh.verts, &mesh.faces, &mut parts);
     parts
+}
+
+/// Gives the faces within [`SIBLING_GAP`] (along the surface) of every vertex where two
+/// sibling parts meet (the two front legs under the chest, the two thighs at the groin,
+/// a thigh and the tail) to their common parent. Skinning weights only blend a part
+/// with its parent and children, so where siblings touched, one edge separated a vertex
+/// that follows the left leg from one that follows the right: a gallop's opposite swings
+/// stretched the tiny faces between them twentyfold (the demo dog's chest splats grew
+/// 3.7×). A strip of the parent between them lets the weights blend across it. The rule
+/// is mirror-symmetric, so the labels stay symmetric.
+fn separate_siblings(verts: &[Vec3], faces: &[[u32; 3]], parts: &mut [u32]) {
+    let parent = |p: u32| SMAL_PARENTS[p as usize];
+    let mut touching: Vec<Vec<u32>> = vec![Vec::new(); verts.len()];
+    let mut edges: Vec<Vec<u32>> = vec![Vec::new(); verts.len()];
+    for (face, &p) in faces.iter().zip(parts.iter()) {
+        for (k, &v) in face.iter().enumerate() {
+            if !touching[v as usize].contains(&p) {
+                touching[v as usize].push(p);
+            }
+            edges[v as usize].push(face[(k + 1) % 3]);
+            edges[v as usize].push(face[(k + 2) % 3]);
+        }
+    }
+    // Per vertex: the common parent of the seam it is near, and how far along the
+    // surface (a Dijkstra from every seam vertex at once).
+    let mut near: Vec<(f32, i32)> = touching
+        .iter()
+        .map(|ps| {
+            let up = ps.iter().enumerate().find_map(|(i, &a)| {
+                ps[i + 1..]
+                    .iter()
+                    .any(|&b| parent(a) >= 0 && parent(a) == parent(b))
+                    .then(|| parent(a))
+            });
+            up.map_or((f32::INFINITY, -1), |up| (0.0, up))
+        })
+        .collect();
+    let mut queue: std::collections::BinaryHeap<(std::cmp::Reverse<u32>, u32)> = near
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| n.1 >= 0)
+        .map(|(v, _)| (std::cmp::Reverse(0), v as u32))
+        .collect();
+    while let Some((std::cmp::Reverse(d), v)) = queue.pop() {
+        let (dv, up) = near[v as usize];
+        if f32::from_bits(d) > dv {
+            continue;
+        }
+        for &u in &edges[v as usize] {
+            let du = dv + (verts[u as usize] - verts[v as usize]).length();
+            if du <= SIBLING_GAP && du < near[u as usize].0 {
+                near[u as usize] = (du, up);
+                queue.push((std::cmp::Reverse(du.to_bits()), u));
+            }
+        }
+    }
+    for (face, p) in faces.iter().zip(parts.iter_mut()) {
+        if let Some(up) = face.iter().map(|&v| near[v as usize].1).find(|&up| up >= 0)
+            && parent(*p) == up
+        {
+            *p = up as u32;
+        }
+    }
 }
 
 /// Meshes the reference body: a y-symmetric grid, shifted in x/z until the mesh is a
