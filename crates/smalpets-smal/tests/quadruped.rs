@@ -112,7 +112,7 @@ fn leg_length_direction_lengthens_the_legs_and_presets_differ() {
 /// following the right), and with the front legs swung 90° each way, further apart
 /// than any library motion takes them, the skinning stretch √(L/L₀) of the worst face
 /// stays within the animation guard's 3.5 (`smalpets_rig::quality::MAX_STRETCH`;
-/// before: 3.53, after: 2.42).
+/// before: 3.53, after: 2.27).
 #[test]
 fn sibling_limbs_never_touch_and_opposite_swings_do_not_tear_the_chest() {
     let model = quadruped::builtin();

@@ -37,11 +37,11 @@ pub const NAME: &str = "built-in quadruped";
 /// Grid step of the mesher, in model units (body ≈ 1 long): ~5k vertices.
 const GRID_STEP: f32 = 0.016;
 /// Half the width of the parent's strip between two sibling parts that would touch
-/// (see `separate_siblings`): one grid step. On a 20k-Gaussian surface avatar, one step
-/// against two: the 99th-percentile stretch of lie_down (both front legs folding
-/// together, which a wider strip holds back) 1.458 against 1.513 (bound 1.5; 1.456
-/// with no strip), sit 1.194 against 1.211 (1.260), give_paw 1.260 against 1.282
-/// (1.340).
+/// (see `separate_siblings`): one grid step. On a 20k-Gaussian surface avatar, against
+/// no strip, the 99th-percentile stretch of lie_down 1.456 -> 1.435, sit 1.260 -> 1.198,
+/// give_paw 1.340 -> 1.268. Two steps (tried with the joints following the labels) held
+/// back the skin between the front legs as both fold to lie down: 1.513, past the 1.5
+/// bound.
 const SIBLING_GAP: f32 = GRID_STEP;
 /// Relaxation rounds after meshing.
 const RELAX_ITERATIONS: usize = 4;
@@ -79,17 +79,31 @@ pub fn generate() -> (BodyModel, BuildReport) {
         })
         .collect();
 
-    let input = BuildInput {
+    // The joints sit where each limb's capsule meets its parent's; the skinning weights
+    // (and the labels the model keeps) come from the labels with a strip of the parent
+    // between touching siblings (`separate_siblings`), which would move a limb's
+    // boundary with the torso, and with it the joint, inwards and down (the front legs'
+    // by 0.015 and 0.018 in y and z).
+    let mut skin_parts = face_parts.clone();
+    separate_siblings(&mesh.verts, &mesh.faces, &mut skin_parts);
+    let mut input = BuildInput {
         name: NAME.into(),
         v_template: mesh.verts.iter().flat_map(|p| p.to_array()).collect(),
         faces: mesh.faces.clone(),
         face_parts,
         parents: SMAL_PARENTS.to_vec(),
         joint_names: SMAL_JOINT_NAMES.iter().map(|s| s.to_string()).collect(),
-        shapes: ShapeBasis::Directions(directions),
+        shapes: ShapeBasis::None,
     };
-    let (mut model, report) = build_model(&input, &BuildOptions::default())
-        .expect("the generated quadruped is a valid builder input");
+    let build = |input: &BuildInput| {
+        build_model(input, &BuildOptions::default())
+            .expect("the generated quadruped is a valid builder input")
+    };
+    let (at_capsules, _) = build(&input);
+    input.face_parts = skin_parts;
+    input.shapes = ShapeBasis::Directions(directions);
+    let (mut model, report) = build(&input);
+    model.j_regressor = at_capsules.j_regressor;
     let k = SHAPE_PARAMS.len();
     let var = FAMILY_STD * FAMILY_STD;
     model.families = FAMILY_PRESETS
@@ -166,7 +180,6 @@ fn label_faces(
         parts[i] = p;
         parts[partner] = mirror_part[p as usize];
     }
-    separate_siblings(&mesh.verts, &mesh.faces, &mut parts);
     parts
 }
 
