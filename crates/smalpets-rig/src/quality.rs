@@ -43,7 +43,7 @@ pub const MAX_OFFSET: f32 = 0.02;
 /// Largest allowed scale factor of any one Gaussian (either way). LBS stretches the
 /// faces where a limb meets the body: the library's deepest poses (a gallop's
 /// stride, a paw raised to shake, the legs folded to lie down) grow a handful of
-/// Gaussians there by 2–3× (on the demo dog: lie_down 2.0, give_paw 2.0, gallop 1.5).
+/// Gaussians there by 2–3× (on the demo dog: gallop 2.3, lie_down 2.0, give_paw 1.8).
 /// 3.5× is the bound: beyond it a splat becomes a visible blob.
 pub const MAX_STRETCH: f32 = 3.5;
 /// Largest allowed 99th percentile of the scale factor over all Gaussians and frames:
