@@ -68,6 +68,7 @@ pub fn read_build_input(files: &BuildFiles) -> Result<BuildInput, SmalError> {
         v_template: template.vertices,
         faces: template.faces,
         face_parts,
+        skin_parts: None,
         parents,
         joint_names,
         shapes,

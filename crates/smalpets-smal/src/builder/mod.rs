@@ -13,7 +13,7 @@ pub mod joints;
 mod pca;
 mod skinning;
 pub mod symmetry;
-mod topology;
+pub(crate) mod topology;
 
 pub use joints::JointSource;
 pub use symmetry::Symmetry;
@@ -53,6 +53,11 @@ pub struct BuildInput {
     pub faces: Vec<[u32; 3]>,
     /// Part label of each face: the index of the joint that moves it.
     pub face_parts: Vec<u32>,
+    /// Labels the skinning weights diffuse from (and the model keeps), when they differ
+    /// from `face_parts`: the built-in quadruped gives the strip between two touching
+    /// sibling parts to their parent. The joints always sit at `face_parts`'
+    /// boundaries.
+    pub skin_parts: Option<Vec<u32>>,
     /// Parent of each joint, -1 for the root (joint 0).
     pub parents: Vec<i32>,
     pub joint_names: Vec<String>,
@@ -112,8 +117,12 @@ pub fn build_model(
     let neighbours = topology::vertex_neighbours(nv, &input.faces);
 
     let (j_regressor, joint_sources) = joints::joint_regressor(&vp, &input.parents, &children);
+    let skin_vp = input
+        .skin_parts
+        .as_ref()
+        .map(|parts| topology::VertexParts::new(nv, &input.faces, parts));
     let weights = skinning::skinning_weights(
-        &vp,
+        skin_vp.as_ref().unwrap_or(&vp),
         &neighbours,
         &input.parents,
         &children,
@@ -160,7 +169,13 @@ pub fn build_model(
         parents: input.parents.clone(),
         joint_names: input.joint_names.clone(),
         sym_idx: symmetry.as_ref().map(|s| s.sym_idx.clone()),
-        face_parts: Some(input.face_parts.clone()),
+        face_parts: Some(
+            input
+                .skin_parts
+                .as_ref()
+                .unwrap_or(&input.face_parts)
+                .clone(),
+        ),
         families,
         pose_prior: None,
     };
@@ -224,22 +239,21 @@ fn check_input(input: &BuildInput) -> Result<(), SmalError> {
             input.joint_names.len()
         )));
     }
-    if input.face_parts.len() != input.faces.len() {
-        return Err(bad(format!(
-            "there are {} face-part labels for {} faces",
-            input.face_parts.len(),
-            input.faces.len()
-        )));
-    }
-    if let Some((i, p)) = input
-        .face_parts
-        .iter()
-        .enumerate()
-        .find(|(_, p)| **p as usize >= nj)
-    {
-        return Err(bad(format!(
-            "face {i} has part label {p}, but there are only {nj} joints"
-        )));
+    let labels = std::iter::once(("face-part", &input.face_parts))
+        .chain(input.skin_parts.iter().map(|s| ("skinning part", s)));
+    for (what, parts) in labels {
+        if parts.len() != input.faces.len() {
+            return Err(bad(format!(
+                "there are {} {what} labels for {} faces",
+                parts.len(),
+                input.faces.len()
+            )));
+        }
+        if let Some((i, p)) = parts.iter().enumerate().find(|(_, p)| **p as usize >= nj) {
+            return Err(bad(format!(
+                "face {i} has {what} label {p}, but there are only {nj} joints"
+            )));
+        }
     }
     let mut used = vec![false; nj];
     input

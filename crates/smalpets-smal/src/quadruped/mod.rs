@@ -24,10 +24,13 @@ pub use params::{
     FAMILY_PRESETS, FAMILY_STD, Proportions, SHAPE_PARAMS, ShapeParam, preset_beta, proportions,
 };
 
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
 use std::sync::OnceLock;
 
 use glam::Vec3;
 
+use crate::builder::topology::{VertexParts, vertex_neighbours};
 use crate::builder::{BuildInput, BuildOptions, BuildReport, ShapeBasis, build_model};
 use crate::{BodyModel, SMAL_JOINT_NAMES, SMAL_PARENTS, ShapeFamily};
 
@@ -81,29 +84,21 @@ pub fn generate() -> (BodyModel, BuildReport) {
 
     // The joints sit where each limb's capsule meets its parent's; the skinning weights
     // (and the labels the model keeps) come from the labels with a strip of the parent
-    // between touching siblings (`separate_siblings`), which would move a limb's
-    // boundary with the torso, and with it the joint, inwards and down (the front legs'
-    // by 0.015 and 0.018 in y and z).
-    let mut skin_parts = face_parts.clone();
-    separate_siblings(&mesh.verts, &mesh.faces, &mut skin_parts);
-    let mut input = BuildInput {
+    // between touching siblings (`separate_siblings`). At the strip's edge the joints
+    // would move outwards and up (the front legs' by 0.015 in y and 0.018 in z).
+    let skin_parts = separate_siblings(&mesh.verts, &mesh.faces, &face_parts);
+    let input = BuildInput {
         name: NAME.into(),
         v_template: mesh.verts.iter().flat_map(|p| p.to_array()).collect(),
         faces: mesh.faces.clone(),
         face_parts,
+        skin_parts: Some(skin_parts),
         parents: SMAL_PARENTS.to_vec(),
         joint_names: SMAL_JOINT_NAMES.iter().map(|s| s.to_string()).collect(),
-        shapes: ShapeBasis::None,
+        shapes: ShapeBasis::Directions(directions),
     };
-    let build = |input: &BuildInput| {
-        build_model(input, &BuildOptions::default())
-            .expect("the generated quadruped is a valid builder input")
-    };
-    let (at_capsules, _) = build(&input);
-    input.face_parts = skin_parts;
-    input.shapes = ShapeBasis::Directions(directions);
-    let (mut model, report) = build(&input);
-    model.j_regressor = at_capsules.j_regressor;
+    let (mut model, report) = build_model(&input, &BuildOptions::default())
+        .expect("the generated quadruped is a valid builder input");
     let k = SHAPE_PARAMS.len();
     let var = FAMILY_STD * FAMILY_STD;
     model.families = FAMILY_PRESETS
@@ -183,48 +178,37 @@ fn label_faces(
     parts
 }
 
-/// Gives the faces within [`SIBLING_GAP`] (along the surface) of every vertex where two
+/// `parts` with the faces within [`SIBLING_GAP`] (along the surface) of every vertex where two
 /// sibling parts meet (the two front legs under the chest, the two thighs at the groin,
-/// a thigh and the tail) to their common parent. Skinning weights only blend a part
+/// a thigh and the tail) given to their common parent. Skinning weights only blend a part
 /// with its parent and children, so where siblings touched, one edge separated a vertex
 /// that follows the left leg from one that follows the right: a gallop's opposite swings
 /// stretched the tiny faces between them twentyfold (the demo dog's chest splats grew
 /// 3.7×). A strip of the parent between them lets the weights blend across it. The rule
 /// is mirror-symmetric, so the labels stay symmetric.
-fn separate_siblings(verts: &[Vec3], faces: &[[u32; 3]], parts: &mut [u32]) {
+fn separate_siblings(verts: &[Vec3], faces: &[[u32; 3]], parts: &[u32]) -> Vec<u32> {
     let parent = |p: u32| SMAL_PARENTS[p as usize];
-    let mut touching: Vec<Vec<u32>> = vec![Vec::new(); verts.len()];
-    let mut edges: Vec<Vec<u32>> = vec![Vec::new(); verts.len()];
-    for (face, &p) in faces.iter().zip(parts.iter()) {
-        for (k, &v) in face.iter().enumerate() {
-            if !touching[v as usize].contains(&p) {
-                touching[v as usize].push(p);
-            }
-            edges[v as usize].push(face[(k + 1) % 3]);
-            edges[v as usize].push(face[(k + 2) % 3]);
-        }
-    }
+    let touching = VertexParts::new(verts.len(), faces, parts);
+    let edges = vertex_neighbours(verts.len(), faces);
     // Per vertex: the common parent of the seam it is near, and how far along the
     // surface (a Dijkstra from every seam vertex at once).
     let mut near: Vec<(f32, i32)> = touching
+        .parts
         .iter()
         .map(|ps| {
             let up = ps.iter().enumerate().find_map(|(i, &a)| {
-                ps[i + 1..]
-                    .iter()
-                    .any(|&b| parent(a) >= 0 && parent(a) == parent(b))
+                (parent(a) >= 0 && ps[i + 1..].iter().any(|&b| parent(a) == parent(b)))
                     .then(|| parent(a))
             });
             up.map_or((f32::INFINITY, -1), |up| (0.0, up))
         })
         .collect();
-    let mut queue: std::collections::BinaryHeap<(std::cmp::Reverse<u32>, u32)> = near
-        .iter()
-        .enumerate()
-        .filter(|(_, n)| n.1 >= 0)
-        .map(|(v, _)| (std::cmp::Reverse(0), v as u32))
+    // Non-negative floats order as their bits do.
+    let mut queue: BinaryHeap<(Reverse<u32>, u32)> = (0..verts.len() as u32)
+        .filter(|&v| near[v as usize].1 >= 0)
+        .map(|v| (Reverse(0), v))
         .collect();
-    while let Some((std::cmp::Reverse(d), v)) = queue.pop() {
+    while let Some((Reverse(d), v)) = queue.pop() {
         let (dv, up) = near[v as usize];
         if f32::from_bits(d) > dv {
             continue;
@@ -233,17 +217,20 @@ fn separate_siblings(verts: &[Vec3], faces: &[[u32; 3]], parts: &mut [u32]) {
             let du = dv + (verts[u as usize] - verts[v as usize]).length();
             if du <= SIBLING_GAP && du < near[u as usize].0 {
                 near[u as usize] = (du, up);
-                queue.push((std::cmp::Reverse(du.to_bits()), u));
+                queue.push((Reverse(du.to_bits()), u));
             }
         }
     }
-    for (face, p) in faces.iter().zip(parts.iter_mut()) {
-        if let Some(up) = face.iter().map(|&v| near[v as usize].1).find(|&up| up >= 0)
-            && parent(*p) == up
-        {
-            *p = up as u32;
-        }
-    }
+    faces
+        .iter()
+        .zip(parts)
+        .map(
+            |(face, &p)| match face.iter().map(|&v| near[v as usize].1).find(|&up| up >= 0) {
+                Some(up) if parent(p) == up => up as u32,
+                _ => p,
+            },
+        )
+        .collect()
 }
 
 /// Meshes the reference body: a y-symmetric grid, shifted in x/z until the mesh is a
