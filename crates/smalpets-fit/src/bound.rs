@@ -13,13 +13,21 @@ use glam::{Mat3, Quat, Vec3};
 /// nothing: in scene units (the object is normalised to the unit sphere).
 pub const DEFAULT_EPSILON: f32 = 1e-4;
 
+/// The part of a bound Gaussian that depends on its face alone, shared by every splat
+/// on that face: computing (and differentiating) it once per face instead of once per
+/// splat is what makes several splats per face cheap.
+#[derive(Debug, Clone, Copy)]
+pub struct FaceFrame {
+    /// Columns e0 (normal), e1, e2.
+    pub rotation: Mat3,
+    pub scale: Vec3,
+}
+
 /// Geometry of one bound Gaussian and what its backward pass needs.
 #[derive(Debug, Clone, Copy)]
 pub struct BoundGaussian {
     pub mean: Vec3,
-    /// Columns e0 (normal), e1, e2.
-    pub rotation: Mat3,
-    pub scale: Vec3,
+    pub frame: FaceFrame,
     /// Barycentric weights (softmax of the logits).
     pub bary: [f32; 3],
 }
@@ -32,10 +40,8 @@ pub fn softmax3(a: [f32; 3]) -> [f32; 3] {
     e.map(|x| x / s)
 }
 
-/// Forward: the bound Gaussian on face (v0, v1, v2) with barycentric logits `logits`.
-pub fn bound_forward(v: [Vec3; 3], logits: [f32; 3], epsilon: f32) -> BoundGaussian {
-    let bary = softmax3(logits);
-    let mean = bary[0] * v[0] + bary[1] * v[1] + bary[2] * v[2];
+/// The frame of face (v0, v1, v2) with thickness `epsilon` along its normal.
+pub fn face_frame(v: [Vec3; 3], epsilon: f32) -> FaceFrame {
     let c = (v[0] + v[1] + v[2]) / 3.0;
     let n = (v[1] - v[0]).cross(v[2] - v[0]);
     let e0 = n / n.length().max(1e-20);
@@ -45,15 +51,29 @@ pub fn bound_forward(v: [Vec3; 3], logits: [f32; 3], epsilon: f32) -> BoundGauss
     let t2p = t2 - t2.dot(e0) * e0 - t2.dot(e1) * e1;
     let l2 = t2p.length().max(1e-20);
     let e2 = t2p / l2;
-    BoundGaussian {
-        mean,
+    FaceFrame {
         rotation: Mat3::from_cols(e0, e1, e2),
         scale: Vec3::new(epsilon, 0.5 * t1.length(), 0.5 * t2.dot(e2)),
+    }
+}
+
+/// The position Σ αᵢ vᵢ on face `v` and the weights α = softmax(`logits`).
+pub fn bary_mean(v: [Vec3; 3], logits: [f32; 3]) -> (Vec3, [f32; 3]) {
+    let bary = softmax3(logits);
+    (bary[0] * v[0] + bary[1] * v[1] + bary[2] * v[2], bary)
+}
+
+/// Forward: the bound Gaussian on face (v0, v1, v2) with barycentric logits `logits`.
+pub fn bound_forward(v: [Vec3; 3], logits: [f32; 3], epsilon: f32) -> BoundGaussian {
+    let (mean, bary) = bary_mean(v, logits);
+    BoundGaussian {
+        mean,
+        frame: face_frame(v, epsilon),
         bary,
     }
 }
 
-impl BoundGaussian {
+impl FaceFrame {
     /// Σ = R·diag(S²)·Rᵀ.
     pub fn covariance(&self) -> Mat3 {
         self.rotation * Mat3::from_diagonal(self.scale * self.scale) * self.rotation.transpose()
@@ -81,11 +101,12 @@ pub struct BoundGrads {
     pub logits: [f32; 3],
 }
 
-/// Backward: from ∂L/∂mean and ∂L/∂Σ (`v_cov`, the gradient w.r.t. all nine entries
-/// of the symmetric matrix, itself symmetric) to the face vertices and logits.
-pub fn bound_backward(v: [Vec3; 3], g: &BoundGaussian, v_mean: Vec3, v_cov: Mat3) -> BoundGrads {
-    let r = g.rotation;
-    let s = g.scale;
+/// Backward of [`face_frame`]: from ∂L/∂Σ (`v_cov`, the gradient w.r.t. all nine
+/// entries of the symmetric matrix, itself symmetric; for a face carrying several splats,
+/// the sum of theirs) to the face vertices.
+pub fn frame_backward(v: [Vec3; 3], f: &FaceFrame, v_cov: Mat3) -> [Vec3; 3] {
+    let r = f.rotation;
+    let s = f.scale;
     let d = Mat3::from_diagonal(s * s);
     // Σ = R D Rᵀ with symmetric G = ∂L/∂Σ: ∂L/∂R = 2 G R D, ∂L/∂S_i = 2 S_i (Rᵀ G R)_ii.
     let g_r = 2.0 * v_cov * r * d;
@@ -120,23 +141,27 @@ pub fn bound_backward(v: [Vec3; 3], g: &BoundGaussian, v_mean: Vec3, v_cov: Mat3
     let ga = b.cross(gn);
     let gb = gn.cross(a);
 
-    let mut out = BoundGrads::default();
-    out.v[1] += ga;
-    out.v[2] += gb;
-    out.v[0] -= ga + gb;
-    out.v[1] += gt1;
-    out.v[2] += gt2;
     // c is the vertex mean and t1, t2 subtract it.
     let gc_each = -(gt1 + gt2) / 3.0;
-    for gv in &mut out.v {
-        *gv += gc_each;
-    }
-    // p = Σ αᵢ vᵢ, α = softmax(logits).
+    [gc_each - ga - gb, gc_each + ga + gt1, gc_each + gb + gt2]
+}
+
+/// Backward of [`bary_mean`]: from ∂L/∂mean to the face vertices and the logits.
+pub fn mean_backward(v: [Vec3; 3], bary: [f32; 3], v_mean: Vec3) -> BoundGrads {
     let ga_bary: [f32; 3] = std::array::from_fn(|i| v_mean.dot(v[i]));
-    let mean_ga: f32 = (0..3).map(|i| g.bary[i] * ga_bary[i]).sum();
-    for i in 0..3 {
-        out.v[i] += g.bary[i] * v_mean;
-        out.logits[i] = g.bary[i] * (ga_bary[i] - mean_ga);
+    let mean_ga: f32 = (0..3).map(|i| bary[i] * ga_bary[i]).sum();
+    BoundGrads {
+        v: bary.map(|b| b * v_mean),
+        logits: std::array::from_fn(|i| bary[i] * (ga_bary[i] - mean_ga)),
+    }
+}
+
+/// Backward of [`bound_forward`]: from ∂L/∂mean and ∂L/∂Σ to the face vertices and
+/// logits.
+pub fn bound_backward(v: [Vec3; 3], g: &BoundGaussian, v_mean: Vec3, v_cov: Mat3) -> BoundGrads {
+    let mut out = mean_backward(v, g.bary, v_mean);
+    for (o, f) in out.v.iter_mut().zip(frame_backward(v, &g.frame, v_cov)) {
+        *o += f;
     }
     out
 }
@@ -148,7 +173,7 @@ mod tests {
 
     fn loss(v: [Vec3; 3], logits: [f32; 3], wm: Vec3, wc: Mat3) -> f64 {
         let g = bound_forward(v, logits, 0.05);
-        let cov = g.covariance();
+        let cov = g.frame.covariance();
         let mut l = wm.dot(g.mean) as f64;
         for (a, b) in cov.to_cols_array().iter().zip(wc.to_cols_array()) {
             l += (a * b) as f64;
@@ -210,22 +235,22 @@ mod tests {
         ];
         let g = bound_forward(v, [0.0; 3], DEFAULT_EPSILON);
         assert!(
-            (g.rotation.x_axis - Vec3::Z).length() < 1e-6,
+            (g.frame.rotation.x_axis - Vec3::Z).length() < 1e-6,
             "e0 is the normal"
         );
         let c = (v[0] + v[1] + v[2]) / 3.0;
-        assert!((g.rotation.y_axis - (v[1] - c).normalize()).length() < 1e-6);
-        assert!(g.rotation.z_axis.dot(g.rotation.y_axis).abs() < 1e-6);
-        assert!((g.scale.y - 0.5 * (v[1] - c).length()).abs() < 1e-6);
+        assert!((g.frame.rotation.y_axis - (v[1] - c).normalize()).length() < 1e-6);
+        assert!(g.frame.rotation.z_axis.dot(g.frame.rotation.y_axis).abs() < 1e-6);
+        assert!((g.frame.scale.y - 0.5 * (v[1] - c).length()).abs() < 1e-6);
         assert!(
             (g.mean - c).length() < 1e-6,
             "equal logits put it at the centroid"
         );
-        let (q, ls) = g.quat_log_scale();
+        let (q, ls) = g.frame.quat_log_scale();
         let back = Mat3::from_quat(q)
             * Mat3::from_diagonal((2.0 * ls).exp())
             * Mat3::from_quat(q).transpose();
-        let diff = (back - g.covariance()).to_cols_array();
+        let diff = (back - g.frame.covariance()).to_cols_array();
         assert!(diff.iter().all(|d| d.abs() < 1e-6));
     }
 }

@@ -6,7 +6,7 @@
 //! then carry ∂L/∂mean and ∂L/∂Σ of every splat back to its face's vertices (summed in a
 //! fixed order, so a run is deterministic) and through LBS to the body parameters.
 
-use glam::{Mat3, Vec3};
+use glam::{Mat3, Quat, Vec3};
 use rayon::prelude::*;
 use smalpets_core::adam::{Adam, AdamConfig};
 use smalpets_core::rng::{Rng, SeededRng};
@@ -16,7 +16,9 @@ use smalpets_splat::gaussians::{logit, rgb_to_sh_dc, sh_coeffs};
 
 use crate::body::Body;
 use crate::body_fit::OutlineTerm;
-use crate::bound::{BoundGaussian, bound_backward, bound_forward};
+use crate::bound::{
+    BoundGrads, FaceFrame, bary_mean, bound_forward, face_frame, frame_backward, mean_backward,
+};
 use crate::data::TrainData;
 use crate::options::FitOptions;
 use crate::photo_step::PhotoStep;
@@ -95,34 +97,55 @@ impl BoundCloud {
         ]
     }
 
-    /// Places the splats on the posed mesh: fills `out` and returns each splat's geometry
-    /// for the backward pass.
-    pub fn place(
-        &self,
-        mesh_faces: &[[u32; 3]],
-        verts: &[f32],
-        out: &mut Gaussians,
-    ) -> Vec<BoundGaussian> {
-        let n = self.len();
-        let geo: Vec<BoundGaussian> = (0..n)
-            .into_par_iter()
-            .map(|i| {
-                let v = face_verts(verts, mesh_faces[self.faces[i] as usize]);
-                bound_forward(v, self.logit(i), EPSILON)
+    /// Places the splats on the posed mesh: fills `out` and returns what the backward
+    /// pass needs.
+    pub fn place(&self, mesh_faces: &[[u32; 3]], verts: &[f32], out: &mut Gaussians) -> Placed {
+        let frames: Vec<(FaceFrame, Quat, Vec3)> = mesh_faces
+            .par_iter()
+            .map(|&f| {
+                let frame = face_frame(face_verts(verts, f), EPSILON);
+                let (q, ls) = frame.quat_log_scale();
+                (frame, q, ls)
             })
             .collect();
-        *out = Gaussians::new(self.sh_degree);
-        out.means.reserve(3 * n);
-        for (i, b) in geo.iter().enumerate() {
-            let (q, ls) = b.quat_log_scale();
-            out.means.extend_from_slice(&b.mean.to_array());
-            out.log_scales.extend_from_slice(&ls.to_array());
-            out.quats.extend_from_slice(&[q.w, q.x, q.y, q.z]);
-            out.opacity_logits.push(self.opacity_logits[i]);
-        }
+        let n = self.len();
+        out.sh_degree = self.sh_degree;
+        out.means.resize(3 * n, 0.0);
+        out.log_scales.resize(3 * n, 0.0);
+        out.quats.resize(4 * n, 0.0);
+        out.opacity_logits.clone_from(&self.opacity_logits);
+        let bary: Vec<[f32; 3]> = (
+            out.means.par_chunks_mut(3),
+            out.log_scales.par_chunks_mut(3),
+            out.quats.par_chunks_mut(4),
+        )
+            .into_par_iter()
+            .enumerate()
+            .with_min_len(1024)
+            .map(|(i, (mean, log_scale, quat))| {
+                let fi = self.faces[i] as usize;
+                let (p, bary) = bary_mean(face_verts(verts, mesh_faces[fi]), self.logit(i));
+                let (_, q, ls) = &frames[fi];
+                mean.copy_from_slice(&p.to_array());
+                log_scale.copy_from_slice(&ls.to_array());
+                quat.copy_from_slice(&[q.w, q.x, q.y, q.z]);
+                bary
+            })
+            .collect();
         sh_bands::merge(&self.sh_dc, &self.sh_rest, self.sh_degree, &mut out.sh);
-        geo
+        Placed {
+            frames: frames.into_iter().map(|(f, _, _)| f).collect(),
+            bary,
+        }
     }
+}
+
+/// The bound splats' geometry on the posed mesh, kept for the backward pass.
+pub struct Placed {
+    /// Per mesh face.
+    pub frames: Vec<FaceFrame>,
+    /// Per splat.
+    pub bary: Vec<[f32; 3]>,
 }
 
 /// The average colour of `p` over the training views where it lands inside the mask
@@ -202,29 +225,51 @@ pub fn step(
     let model = body.model;
     let verts = body.forward()?.to_vec();
     let mut g = Gaussians::new(cloud.sh_degree);
-    let geo = cloud.place(&model.faces, &verts, &mut g);
+    let placed = cloud.place(&model.faces, &verts, &mut g);
     let w = &opts.weights;
     let (loss, grads) = photo.run(&g, &data.views[view_index], render, w.dssim, w.mask)?;
-    // Splat gradients → face vertices (parallel per splat, summed serially in order).
-    let per_splat: Vec<_> = (0..cloud.len())
+    // Splat gradients → face vertices: the positions per splat, the shared frames per
+    // face from the sum of their splats' ∂L/∂Σ (parallel, then summed serially in a
+    // fixed order, so a run is deterministic).
+    let per_splat: Vec<BoundGrads> = (0..cloud.len())
         .into_par_iter()
+        .with_min_len(1024)
         .map(|i| {
-            let f = model.faces[cloud.faces[i] as usize];
-            let v = face_verts(&verts, f);
+            let v = face_verts(&verts, model.faces[cloud.faces[i] as usize]);
             let v_mean = Vec3::from_slice(&grads.splat.v_means[3 * i..3 * i + 3]);
-            let v_cov = cov_grad_matrix(&grads.splat.v_cov3d[6 * i..6 * i + 6]);
-            bound_backward(v, &geo[i], v_mean, v_cov)
+            mean_backward(v, placed.bary[i], v_mean)
         })
         .collect();
-    let mut v_logits = vec![0.0f32; cloud.logits.len()];
-    for (i, bg) in per_splat.iter().enumerate() {
-        let f = model.faces[cloud.faces[i] as usize];
+    let mut face_cov = vec![[0.0f32; 6]; model.faces.len()];
+    for (i, &fi) in cloud.faces.iter().enumerate() {
+        let sum = &mut face_cov[fi as usize];
+        for (s, g) in sum.iter_mut().zip(&grads.splat.v_cov3d[6 * i..6 * i + 6]) {
+            *s += g;
+        }
+    }
+    let per_face: Vec<[Vec3; 3]> = (
+        model.faces.par_iter(),
+        placed.frames.par_iter(),
+        face_cov.par_iter(),
+    )
+        .into_par_iter()
+        .with_min_len(512)
+        .map(|(&f, frame, cov)| frame_backward(face_verts(&verts, f), frame, cov_grad_matrix(cov)))
+        .collect();
+    let mut add = |f: [u32; 3], v: &[Vec3; 3]| {
         for (k, &vi) in f.iter().enumerate() {
             for c in 0..3 {
-                body.v_verts[3 * vi as usize + c] += bg.v[k][c];
+                body.v_verts[3 * vi as usize + c] += v[k][c];
             }
         }
+    };
+    let mut v_logits = vec![0.0f32; cloud.logits.len()];
+    for (i, bg) in per_splat.iter().enumerate() {
+        add(model.faces[cloud.faces[i] as usize], &bg.v);
         v_logits[3 * i..3 * i + 3].copy_from_slice(&bg.logits);
+    }
+    for (&f, v) in model.faces.iter().zip(&per_face) {
+        add(f, v);
     }
     let reg = opacity_loss(
         &cloud.opacity_logits,

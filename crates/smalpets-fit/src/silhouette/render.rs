@@ -66,7 +66,7 @@ impl SoftSilhouette {
         let n = self.geo.len();
         g.means.reserve(3 * n);
         for b in &self.geo {
-            let (q, ls) = b.quat_log_scale();
+            let (q, ls) = b.frame.quat_log_scale();
             g.means.extend_from_slice(&b.mean.to_array());
             g.log_scales.extend_from_slice(&ls.to_array());
             g.quats.extend_from_slice(&[q.w, q.x, q.y, q.z]);
