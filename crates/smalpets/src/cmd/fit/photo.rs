@@ -148,11 +148,15 @@ pub fn prepare(
         None => None,
     };
     let net = if given.is_none() {
-        saliency_net(a.seg_model.as_deref(), quiet)?
+        saliency_net(a.seg_model.as_deref())?
     } else {
         None
     };
     let fg = foreground(&photo, given.as_ref(), a.rect, net.as_ref(), path)?;
+    // Said after the photo passed its checks, so a bad photo still fails in one line.
+    if matches!(fg.method, ForegroundMethod::Auto { learned: false, .. }) && !quiet {
+        eprintln!("photo: {HOW_TO_INSTALL}");
+    }
     let mask = fg.mask;
     write_png(
         &root.join("mask.png"),
@@ -250,17 +254,12 @@ pub fn prepare(
 }
 
 /// The salient-object network automatic segmentation fuses with its graph cut: the file
-/// given, else the installed default; `None` (with one line saying how to install one)
-/// when there is none.
-fn saliency_net(file: Option<&Path>, quiet: bool) -> anyhow::Result<Option<SaliencyNet>> {
+/// given, else the installed default; `None` when there is none.
+fn saliency_net(file: Option<&Path>) -> anyhow::Result<Option<SaliencyNet>> {
     if let Some(f) = file {
         return Ok(Some(SaliencyNet::from_file(f)?));
     }
-    let net = SaliencyNet::installed(None)?;
-    if net.is_none() && !quiet {
-        eprintln!("photo: {HOW_TO_INSTALL}");
-    }
-    Ok(net)
+    Ok(SaliencyNet::installed(None)?)
 }
 
 /// The photo and mask at the size of `camera`.
