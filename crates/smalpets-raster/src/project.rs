@@ -83,7 +83,7 @@ impl View {
 /// The exponent, in base 2, at pixel offset (dx, dy) from the mean is
 /// `e = na·dx² + nb·dx·dy + nc·dy² + ln_o` with na = −a/2·log₂e, nb = −b·log₂e,
 /// nc = −c/2·log₂e for the conic (a, b, c) and ln_o = log₂ o; the pixel is drawn iff
-/// `e ≥ emin` (also base 2), with α = min(0.99, 2^e).
+/// `e ≥ emin` (also base 2, see [`Splat2d::emin`]), with α = min(0.99, 2^e).
 #[derive(Debug, Clone, Copy, Default)]
 #[repr(C, align(16))]
 pub(crate) struct Splat2d {
@@ -93,12 +93,27 @@ pub(crate) struct Splat2d {
     pub nb: f32,
     pub nc: f32,
     pub ln_o: f32,
-    pub emin: f32,
     pub rgb: [f32; 3],
     pub z: f32,
     /// Inclusive pixel-row range of the support (image heights are at most 32768).
     pub y0: i16,
     pub y1: i16,
+    /// Inclusive pixel-column range of the support: the tile kernels visit only the
+    /// lanes it reaches.
+    pub x0: i16,
+    pub x1: i16,
+}
+
+impl Splat2d {
+    /// The exponent's support bound, `log₂ max(o·e^−4.5, 1/255)`: the 3σ ellipse, cut
+    /// to α ≥ 1/255 for faint Gaussians. Derived from `ln_o` rather than stored, which
+    /// keeps the splat at 48 bytes with its column range.
+    #[inline(always)]
+    pub fn emin(&self) -> f32 {
+        const CUT_3SIGMA: f32 = 4.5 * std::f32::consts::LOG2_E;
+        const LOG2_255: f32 = 7.994_353;
+        (self.ln_o - CUT_3SIGMA).max(-LOG2_255)
+    }
 }
 
 const _: () = assert!(std::mem::size_of::<Splat2d>() == 48);
@@ -309,11 +324,12 @@ pub(crate) fn project_one(
             nb: -LOG2_E * b,
             nc: -0.5 * LOG2_E * c,
             ln_o: LOG2_E * ln_o,
-            emin: LOG2_E * (ln_o - 4.5).max(-LN_255),
             rgb,
             z: geo.pc[2],
             y0: y0 as i16,
             y1: y1 as i16,
+            x0: x0 as i16,
+            x1: x1 as i16,
         },
         [
             (x0 / tile) as u16,

@@ -17,7 +17,9 @@
 
 use crate::fast_exp;
 use crate::project::Splat2d;
-use crate::rasterize::{ALPHA_MAX, Rows, TILE, TilePixels, lane_x, splat_rows};
+use crate::rasterize::{
+    ALPHA_MAX, Rows, Span, TILE, TilePixels, lane_x, lanes, lanes_mut, span, splat_rows,
+};
 use multiversion::multiversion;
 use multiversion::target::match_target;
 
@@ -58,97 +60,46 @@ pub(crate) fn backward_tile<const DEPTH: bool>(
     grads: &mut TileGrads,
     out: &mut [IsectGrad],
 ) {
-    // Per row, the count up to the last entry drawn anywhere in it: rows past it are skipped.
-    let row_end = saved.last.map(|row| row.into_iter().max().unwrap_or(0));
-    let end = row_end.iter().copied().max().unwrap_or(0) as usize;
-    let px = lane_x(x0);
+    // A row is one register on AVX-512: no narrow windows there, and its own lane sums.
+    match_target! {
+        "x86_64+avx512f" => backward_list::<DEPTH, true>(list, x0, y0, saved, grads, out, false),
+        _ => backward_list::<DEPTH, false>(list, x0, y0, saved, grads, out, true),
+    }
+}
+
+/// [`backward_tile`]'s body, with or without the narrow windows of [`span`]; `AVX512`
+/// (true only inside the AVX-512 version) sums the lanes with its shuffles.
+#[inline(always)]
+fn backward_list<const DEPTH: bool, const AVX512: bool>(
+    list: &[Splat2d],
+    x0: u32,
+    y0: u32,
+    saved: &TilePixels,
+    grads: &mut TileGrads,
+    out: &mut [IsectGrad],
+    narrow: bool,
+) {
+    let tile = Fixed {
+        px: lane_x(x0),
+        y0,
+        saved,
+        row_end: saved.last.map(|row| row.into_iter().max().unwrap_or(0)),
+    };
+    let end = tile.row_end.iter().copied().max().unwrap_or(0) as usize;
     out[end..].fill([0.0; 10]);
     let mut t = saved.t;
     for k in (0..end).rev() {
         let s = &list[k];
         let kk = k as u32;
-        // Locals, so the row loop keeps them in registers instead of reloading the splat.
-        let Splat2d {
-            mx,
-            my,
-            na,
-            nb,
-            nc,
-            ln_o,
-            emin,
-            rgb: [cr, cg, cb],
-            z,
-            ..
-        } = *s;
-        let mut acc = [[0.0f32; TILE]; 7];
-        for row in splat_rows(s, y0) {
-            if kk >= row_end[row] {
-                continue;
-            }
-            let dy = (y0 + row as u32) as f32 + 0.5 - my;
-            let bq = nb * dy;
-            let cq = nc * dy * dy + ln_o;
-            let last = &saved.last[row];
-            let t = &mut t[row];
-            let q = &mut grads.q[row];
-            let [vr, vg, vb] = &grads.v_rgb;
-            let (vr, vg, vb, vz) = (&vr[row], &vg[row], &vb[row], &grads.v_depth[row]);
-            let [s_ve, s_vedy, s_vedy2, s_r, s_g, s_b, s_z] = &mut acc;
-            for l in 0..TILE {
-                let dx = px[l] - mx;
-                let e = na.mul_add(dx, bq).mul_add(dx, cq);
-                let ex = fast_exp::exp2(e);
-                let alpha = ex.min(ALPHA_MAX);
-                let valid = (e >= emin) & (kk < last[l]);
-                let inv = 1.0 / (1.0 - alpha);
-                let t_before = t[l] * inv;
-                let w = alpha * t_before;
-                let dz = if DEPTH { vz[l] * z } else { 0.0 };
-                let dot = vr[l].mul_add(cr, vg[l].mul_add(cg, vb[l].mul_add(cb, dz)));
-                let v_alpha = t_before.mul_add(dot, -q[l] * inv);
-                // ∂L/∂e for the natural exponent (α = e^(e₂ ln 2), so dα/de = α).
-                let v_e = if valid & (ex < ALPHA_MAX) {
-                    alpha * v_alpha
-                } else {
-                    0.0
-                };
-                let w = if valid { w } else { 0.0 };
-                s_ve[l] += v_e;
-                s_vedy[l] = v_e.mul_add(dy, s_vedy[l]);
-                s_vedy2[l] = (v_e * dy).mul_add(dy, s_vedy2[l]);
-                s_r[l] = w.mul_add(vr[l], s_r[l]);
-                s_g[l] = w.mul_add(vg[l], s_g[l]);
-                s_b[l] = w.mul_add(vb[l], s_b[l]);
-                if DEPTH {
-                    s_z[l] = w.mul_add(vz[l], s_z[l]);
-                }
-                if valid {
-                    t[l] = t_before;
-                    q[l] = w.mul_add(dot, q[l]);
-                }
-            }
-        }
-        // Passing the lane sums through black_box keeps LLVM from splitting them into 112
-        // scalars for the reduction below (and re-packing them on every row).
-        let acc = std::hint::black_box(acc);
-        let [s_ve, s_vedy, s_vedy2, s_r, s_g, s_b, s_z] = &acc;
-        let (mut ve_dx, mut ve_dx2, mut ve_dxdy) = ([0.0f32; TILE], [0.0f32; TILE], [0.0f32; TILE]);
-        for l in 0..TILE {
-            let dx = px[l] - mx;
-            ve_dx[l] = s_ve[l] * dx;
-            ve_dx2[l] = s_ve[l] * dx * dx;
-            ve_dxdy[l] = s_vedy[l] * dx;
-        }
-        let rows = [
-            *s_ve, ve_dx, *s_vedy, ve_dx2, ve_dxdy, *s_vedy2, *s_r, *s_g, *s_b, *s_z,
-        ];
-        let [ve, ve_dx, ve_dy, ve_dx2, ve_dxdy, ve_dy2, sr, sg, sb, sz] = match_target! {
-            "x86_64+avx512f" => lane_sums_avx512(&rows),
-            _ => lane_sums(&rows),
+        let rows = match span(s, x0, narrow) {
+            Span::Four(off) => lane_grads::<4, DEPTH>(s, kk, off, &tile, &mut t, grads),
+            Span::Eight(off) => lane_grads::<8, DEPTH>(s, kk, off, &tile, &mut t, grads),
+            Span::Row => lane_grads::<TILE, DEPTH>(s, kk, 0, &tile, &mut t, grads),
         };
+        let [ve, ve_dx, ve_dy, ve_dx2, ve_dxdy, ve_dy2, sr, sg, sb, sz] = sums::<AVX512>(&rows);
         // Back to the natural conic (the splat stores it scaled by log₂e).
         const LN_2: f32 = std::f32::consts::LN_2;
-        let (a, b, c) = (-2.0 * LN_2 * na, -LN_2 * nb, -2.0 * LN_2 * nc);
+        let (a, b, c) = (-2.0 * LN_2 * s.na, -LN_2 * s.nb, -2.0 * LN_2 * s.nc);
         out[k] = [
             a * ve_dx + b * ve_dy,
             b * ve_dx + c * ve_dy,
@@ -162,6 +113,139 @@ pub(crate) fn backward_tile<const DEPTH: bool>(
             sz,
         ];
     }
+}
+
+/// What the backward reads of a tile and never changes over its list.
+struct Fixed<'a> {
+    /// Pixel-centre x of each lane.
+    px: [f32; TILE],
+    /// The tile's first pixel row.
+    y0: u32,
+    saved: &'a TilePixels,
+    /// Per row, the count up to the last entry drawn anywhere in it: rows past it are
+    /// skipped.
+    row_end: [u32; TILE],
+}
+
+/// Per lane, the sums of list entry `kk` (splat `s`) over the `W` lanes from `off` of its
+/// rows, stepping the transmittance `t` and the Q term back past it: ∂L/∂e and its
+/// dx, dy, dx², dx·dy, dy² moments, and the colour and depth weights, as full 16-lane
+/// rows for the one fixed reduction tree (zeros in the lanes left out, as they would
+/// have summed).
+#[inline(always)]
+fn lane_grads<const W: usize, const DEPTH: bool>(
+    s: &Splat2d,
+    kk: u32,
+    off: usize,
+    tile: &Fixed<'_>,
+    t: &mut Rows<f32>,
+    grads: &mut TileGrads,
+) -> [[f32; TILE]; 10] {
+    let Fixed {
+        px,
+        y0,
+        saved,
+        row_end,
+    } = tile;
+    let y0 = *y0;
+    // Locals, so the row loop keeps them in registers instead of reloading the splat.
+    let Splat2d {
+        mx,
+        my,
+        na,
+        nb,
+        nc,
+        ln_o,
+        rgb: [cr, cg, cb],
+        z,
+        ..
+    } = *s;
+    let emin = s.emin();
+    let pxw: &[f32; W] = lanes(px, off);
+    let mut acc = [[0.0f32; W]; 7];
+    for row in splat_rows(s, y0) {
+        if kk >= row_end[row] {
+            continue;
+        }
+        let dy = (y0 + row as u32) as f32 + 0.5 - my;
+        let bq = nb * dy;
+        let cq = nc * dy * dy + ln_o;
+        let last: &[u32; W] = lanes(&saved.last[row], off);
+        let t: &mut [f32; W] = lanes_mut(&mut t[row], off);
+        let q: &mut [f32; W] = lanes_mut(&mut grads.q[row], off);
+        let [vr, vg, vb] = &grads.v_rgb;
+        let (vr, vg, vb, vz) = (
+            lanes::<W, _>(&vr[row], off),
+            lanes::<W, _>(&vg[row], off),
+            lanes::<W, _>(&vb[row], off),
+            lanes::<W, _>(&grads.v_depth[row], off),
+        );
+        let [s_ve, s_vedy, s_vedy2, s_r, s_g, s_b, s_z] = &mut acc;
+        for l in 0..W {
+            let dx = pxw[l] - mx;
+            let e = na.mul_add(dx, bq).mul_add(dx, cq);
+            let ex = fast_exp::exp2(e);
+            let alpha = ex.min(ALPHA_MAX);
+            let valid = (e >= emin) & (kk < last[l]);
+            let inv = 1.0 / (1.0 - alpha);
+            let t_before = t[l] * inv;
+            let w = alpha * t_before;
+            let dz = if DEPTH { vz[l] * z } else { 0.0 };
+            let dot = vr[l].mul_add(cr, vg[l].mul_add(cg, vb[l].mul_add(cb, dz)));
+            let v_alpha = t_before.mul_add(dot, -q[l] * inv);
+            // ∂L/∂e for the natural exponent (α = e^(e₂ ln 2), so dα/de = α).
+            let v_e = if valid & (ex < ALPHA_MAX) {
+                alpha * v_alpha
+            } else {
+                0.0
+            };
+            let w = if valid { w } else { 0.0 };
+            s_ve[l] += v_e;
+            s_vedy[l] = v_e.mul_add(dy, s_vedy[l]);
+            s_vedy2[l] = (v_e * dy).mul_add(dy, s_vedy2[l]);
+            s_r[l] = w.mul_add(vr[l], s_r[l]);
+            s_g[l] = w.mul_add(vg[l], s_g[l]);
+            s_b[l] = w.mul_add(vb[l], s_b[l]);
+            if DEPTH {
+                s_z[l] = w.mul_add(vz[l], s_z[l]);
+            }
+            if valid {
+                t[l] = t_before;
+                q[l] = w.mul_add(dot, q[l]);
+            }
+        }
+    }
+    // Passing the lane sums through black_box keeps LLVM from splitting them into 112
+    // scalars for the reduction below (and re-packing them on every row).
+    let acc = std::hint::black_box(acc);
+    let [s_ve, s_vedy, s_vedy2, s_r, s_g, s_b, s_z] = &acc;
+    let mut rows = [[0.0f32; TILE]; 10];
+    for l in 0..W {
+        let dx = pxw[l] - mx;
+        let i = off + l;
+        rows[0][i] = s_ve[l];
+        rows[1][i] = s_ve[l] * dx;
+        rows[2][i] = s_vedy[l];
+        rows[3][i] = s_ve[l] * dx * dx;
+        rows[4][i] = s_vedy[l] * dx;
+        rows[5][i] = s_vedy2[l];
+        rows[6][i] = s_r[l];
+        rows[7][i] = s_g[l];
+        rows[8][i] = s_b[l];
+        rows[9][i] = s_z[l];
+    }
+    rows
+}
+
+/// [`lane_sums_avx512`] where `AVX512`, else [`lane_sums`].
+#[inline(always)]
+fn sums<const AVX512: bool>(v: &[[f32; TILE]; 10]) -> [f32; 10] {
+    #[cfg(target_arch = "x86_64")]
+    if AVX512 {
+        // SAFETY: `AVX512` is set only in backward_tile's AVX-512 version.
+        return unsafe { lane_sums_avx512(v) };
+    }
+    lane_sums(v)
 }
 
 /// One level of a pairwise lane-sum tree over two rows: every group of 2W lanes of `a`
@@ -263,5 +347,88 @@ mod tests {
             // SAFETY: the CPU has AVX-512F.
             assert_eq!(unsafe { lane_sums_avx512(&v) }, lane_sums(&v));
         }
+    }
+
+    /// The 4- and 8-lane windows draw and differentiate exactly what the whole row does
+    /// (the AVX2 path; an AVX-512 machine would not run them otherwise): splats of a
+    /// random scene of small Gaussians through the real projector, composited over one
+    /// tile and stepped back both ways. Any column the projector's bound left out of a
+    /// window but the whole row drew would show as a difference.
+    #[test]
+    fn narrow_windows_match_the_whole_row() {
+        use crate::RenderOptions;
+        use crate::project::{View, project_one};
+        use crate::rasterize::{Span, composite_list, span};
+        use glam::Vec3;
+        use smalpets_core::camera::{Camera, Intrinsics};
+        use smalpets_core::rng::{Rng, normal};
+
+        let cam = Camera::look_at(
+            Intrinsics::from_fov_y(50f32.to_radians(), 48, 48),
+            Vec3::new(0.0, -3.0, 0.0),
+            Vec3::ZERO,
+            Vec3::Z,
+        );
+        let view = View::new(&cam);
+        let mut rng = smalpets_core::rng::seeded(11);
+        let mut g = smalpets_splat::Gaussians::new(0);
+        for _ in 0..900 {
+            let mean: [f32; 3] = std::array::from_fn(|_| rng.random_range(-0.8..0.8));
+            let size = rng.random_range(0.004f32..0.12).ln();
+            let log_scale: [f32; 3] = std::array::from_fn(|_| size + rng.random_range(-0.4..0.4));
+            let quat: [f32; 4] = std::array::from_fn(|_| normal(&mut rng));
+            let sh: [f32; 3] = std::array::from_fn(|_| rng.random_range(-1.0..1.5));
+            g.push(mean, log_scale, quat, rng.random_range(-2.0..4.0), &sh);
+        }
+        let opts = RenderOptions::default();
+        // The tile of pixels 16..32 × 16..32 (tile 1, 1), where the scene is centred.
+        let (x0, y0) = (16, 16);
+        let mut list: Vec<Splat2d> = (0..g.len())
+            .filter_map(|i| {
+                let (s, r, _) = project_one(&g, i, &view, &opts, 0);
+                (r[0] <= 1 && 1 < r[1] && r[2] <= 1 && 1 < r[3]).then_some(s)
+            })
+            .collect();
+        list.sort_by(|a, b| a.z.total_cmp(&b.z));
+        let spans = list.iter().map(|s| span(s, x0, true));
+        let (four, eight) = spans.fold((0, 0), |(f, e), s| match s {
+            Span::Four(_) => (f + 1, e),
+            Span::Eight(_) => (f, e + 1),
+            Span::Row => (f, e),
+        });
+        assert!(
+            four > 20 && eight > 20 && four + eight + 20 < list.len(),
+            "spans: {four} of 4 lanes, {eight} of 8, {} in all",
+            list.len()
+        );
+
+        let forward = |narrow| {
+            let mut px = TilePixels::default();
+            composite_list::<true>(&list, x0, y0, &mut px, narrow);
+            px
+        };
+        let (full, win) = (forward(false), forward(true));
+        // Whole tiles compared (`==` counts −0 and 0 equal); the arrays are too big to print.
+        assert!(full.rgb == win.rgb, "colour differs");
+        assert!(full.depth == win.depth, "depth differs");
+        assert!(full.t == win.t, "transmittance differs");
+        assert!(full.last == win.last, "last-drawn counts differ");
+        assert!(
+            full.t.iter().flatten().any(|&t| t < 0.5),
+            "the tile is drawn"
+        );
+
+        let mut grads = TileGrads::default();
+        for row in grads.v_rgb.iter_mut().chain([&mut grads.v_depth]) {
+            *row = std::array::from_fn(|_| std::array::from_fn(|_| rng.random_range(-1.0..1.0)));
+        }
+        let backward = |narrow| {
+            let (mut tg, mut out) = (grads, vec![[0.0; 10]; list.len()]);
+            backward_list::<true, false>(&list, x0, y0, &full, &mut tg, &mut out, narrow);
+            (out, tg.q)
+        };
+        let (full_grads, win_grads) = (backward(false), backward(true));
+        assert!(full_grads == win_grads, "gradients differ");
+        assert!(full_grads.0.iter().flatten().any(|&v| v != 0.0));
     }
 }
