@@ -30,8 +30,11 @@ pub struct DensifyOptions {
     /// (0 disables), while densifying: skinning would
     /// carry them with faces they do not sit on, and motion drags them off as loose
     /// splats. L_dist pulls the body towards the cloud, not the cloud in, so nothing
-    /// else removes them. At 0.05 the SPAR3D horse lost its mane and tail tip
-    /// (Stage II 35.1 → 30.5 dB at `default`); 0.08 kept 35.1 dB.
+    /// else removes them. Hair reaches past the body model's outline (a horse's mane
+    /// and tail), and a Gaussian on its way there during densification is pruned too:
+    /// on the SPAR3D horse at `default`, 0.05 lost the mane and tail tip (Stage II 35.1
+    /// → 30.5 dB), 0.08 gave 35.66 dB and 0.12 gives 36.21 dB (its farthest final
+    /// Gaussian 0.075 off the body, 0.050 at 0.08; all ten motions pass either way).
     pub max_body_distance: f32,
     /// Opacity every Gaussian is reset to every `opacity_reset_every` iterations while
     /// densifying (3DGS: 0.01), so that floaters must earn their opacity back.
@@ -46,7 +49,7 @@ impl Default for DensifyOptions {
             min_opacity: 0.005,
             max_scale: 0.1,
             max_count: 150_000,
-            max_body_distance: 0.08,
+            max_body_distance: 0.12,
             reset_opacity: 0.01,
         }
     }
