@@ -110,9 +110,8 @@ impl Splat2d {
     /// keeps the splat at 48 bytes with its column range.
     #[inline(always)]
     pub fn emin(&self) -> f32 {
-        const CUT_3SIGMA: f32 = 4.5 * std::f32::consts::LOG2_E;
-        const LOG2_255: f32 = 7.994_353;
-        (self.ln_o - CUT_3SIGMA).max(-LOG2_255)
+        const LOG2_E: f32 = std::f32::consts::LOG2_E;
+        (self.ln_o - CUT_3SIGMA * LOG2_E).max(-LN_255 * LOG2_E)
     }
 }
 
@@ -273,6 +272,10 @@ pub(crate) fn raw_colour(g: &Gaussians, i: usize, view: &View, degree: usize) ->
     sh::colour(degree, shs, dir)
 }
 
+/// The support's two cuts in natural-log units, shared by the projector's pixel box and
+/// [`Splat2d::emin`] so that the box holds every pixel the kernels draw: the exponent
+/// −4.5 of the 3σ ellipse, and α ≥ 1/255.
+const CUT_3SIGMA: f32 = 4.5;
 const LN_255: f32 = 5.541_264;
 
 /// Projects Gaussian `i` into its splat, tile range (empty when culled) and screen
@@ -298,7 +301,7 @@ pub(crate) fn project_one(
         return culled;
     }
     let ln_o = o.ln();
-    let m2 = (2.0 * (ln_o + LN_255)).min(9.0);
+    let m2 = (2.0 * (ln_o + LN_255)).min(2.0 * CUT_3SIGMA);
     let hx = (m2 * (geo.cov2d[0] + opts.eps2d)).sqrt();
     let hy = (m2 * (geo.cov2d[2] + opts.eps2d)).sqrt();
     let [mx, my] = geo.mean2d;
