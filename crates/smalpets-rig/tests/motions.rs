@@ -298,3 +298,66 @@ fn a_known_glide_and_drop_are_measured_and_playback_undoes_both() {
     .unwrap();
     assert_eq!((q.paw_slide, q.floor_penetration), (0.0, 0.0), "{q:?}");
 }
+
+#[test]
+fn a_leg_fitted_raised_is_held_as_fitted_while_the_others_walk() {
+    let m = quadruped::builtin();
+    let mut base = dog();
+    // The right fore held up as a pawing horse holds it: the upper arm swung back, the
+    // forearm folded.
+    let joint = |n: &str| m.joint_index(n).unwrap();
+    let raised = ["RLeg1", "RLeg2", "RLeg3", "RFoot"].map(joint);
+    base.pose[3 * raised[0] + 1] = 1.6;
+    base.pose[3 * raised[1] + 1] = 0.7;
+    let avatar = surface_avatar(m, &base, 1500, 3).unwrap();
+    let ground = Ground::new(m, &avatar.rest_verts, glam::Vec3::from(avatar.up));
+    let above_lowest = |verts: &[f32]| {
+        let h: Vec<f32> = ground.paws(verts).iter().map(|p| p.0).collect();
+        let low = h.iter().copied().fold(f32::MAX, f32::min);
+        h.iter().map(|x| x - low).collect::<Vec<f32>>()
+    };
+    let rest = above_lowest(&avatar.rest_verts);
+    let top = rest.iter().copied().fold(0.0, f32::max);
+    assert!(top > motion::ground::HELD_HIGH, "the paw is up: {rest:?}");
+    let held = ground
+        .held_up(m, &avatar.params, &Posture::stand(m))
+        .unwrap();
+    for (j, &w) in held.iter().enumerate() {
+        assert_eq!(w, if raised.contains(&j) { 1.0 } else { 0.0 }, "joint {j}");
+    }
+    let angle = |p: &BodyParams, q: &BodyParams, j: usize| {
+        let r = |b: &BodyParams| {
+            glam::Quat::from_scaled_axis(glam::Vec3::from_slice(&b.pose[3 * j..3 * j + 3]))
+        };
+        r(p).angle_between(r(q))
+    };
+    let mut lbs = Lbs::new();
+    let highest = |f: &BodyParams, lbs: &mut Lbs| {
+        let h = above_lowest(&lbs.forward(m, f).unwrap().verts);
+        h.iter().copied().fold(0.0, f32::max)
+    };
+    // Swung about its fitted pose as the other legs are, the raised paw goes higher still.
+    let walk = motion::named("walk").unwrap();
+    let unheld = walk.frames(m, &base, &Posture::stand(m), 24.0);
+    let rise = unheld
+        .iter()
+        .map(|f| highest(f, &mut lbs))
+        .fold(0.0, f32::max)
+        - top;
+    assert!(rise > 0.1, "unheld the paw rises by {rise}");
+    let mut swung = 0.0f32;
+    for f in walk.frames_on(m, &avatar, 24.0, None).unwrap() {
+        for &j in &raised {
+            assert!(
+                angle(&f, &base, j) < 1e-4,
+                "the raised leg moved at joint {j}"
+            );
+        }
+        swung = swung.max(angle(&f, &base, joint("LLeg1")));
+        // The body still carries it: a hip swung 21° off vertical stands lower by
+        // 1 − cos 21° of the leg, and the spine sways.
+        let h = highest(&f, &mut lbs);
+        assert!(h < top + 0.05, "the paw rose to {h} from {top}");
+    }
+    assert!(swung > 0.3, "the other legs walk: {swung}");
+}

@@ -25,6 +25,7 @@ use glam::{Mat3, Quat, Vec3};
 use smalpets_smal::mesh_distance::body_length;
 use smalpets_smal::{BodyModel, BodyParams, Lbs};
 
+use super::Posture;
 use crate::error::RigError;
 use smalpets_smal::LEGS;
 
@@ -36,6 +37,8 @@ pub struct Ground {
     /// Per paw, its joint and the top and middle joints of its leg (shoulder and
     /// elbow, hip and knee), which carry it.
     legs: Vec<(usize, Option<(usize, usize)>)>,
+    /// Per paw, the joints of its leg the model has, top to paw.
+    chains: Vec<Vec<usize>>,
     up: Vec3,
     floor: f32,
     body: f32,
@@ -46,6 +49,14 @@ pub struct Ground {
 const PLANTED: f32 = 0.01;
 /// Height (body lengths) at which a planted paw the motion lifts is let go entirely.
 const RELEASE: f32 = 3.0 * PLANTED;
+
+/// Body lengths above where the posture holds it up to which a paw counts as on the
+/// ground: as high as the library's walk lifts a paw mid-swing (0.049 on the built-in
+/// dog), so a paw on uneven ground or mid-stride keeps its leg as fitted.
+pub const HELD_UP: f32 = 0.06;
+/// Body lengths from which a paw is held up entirely: as high as `give_paw` raises
+/// one (0.18).
+pub const HELD_HIGH: f32 = 0.18;
 
 /// The lowest height of flat `verts` (`V × 3`) along `up`.
 fn lowest(verts: &[f32], up: Vec3) -> f32 {
@@ -76,18 +87,21 @@ impl Ground {
                 paws[p].push(v);
             }
         }
+        let mut chains = Vec::new();
         let (paws, legs) = paws
             .into_iter()
             .zip(paw_of.iter().zip(&LEGS))
             .filter_map(|(p, (j, leg))| Some((p, (*j)?, leg)).filter(|x| !x.0.is_empty()))
             .map(|(p, j, leg)| {
-                let [top, mid, ..] = leg.joints.map(|n| model.joint_index(n));
-                (p, (j, top.zip(mid)))
+                let joints = leg.joints.map(|n| model.joint_index(n));
+                chains.push(joints.iter().flatten().copied().collect());
+                (p, (j, joints[0].zip(joints[1])))
             })
             .unzip();
         Self {
             paws,
             legs,
+            chains,
             up,
             floor,
             body: body_length(rest_verts),
@@ -109,6 +123,44 @@ impl Ground {
                 ((low - self.floor) / self.body, c - c.dot(self.up) * self.up)
             })
             .collect()
+    }
+
+    /// Per joint, how far a motion's rotations are held back on it (0: played in full,
+    /// 1: not at all): the joints of each leg whose paw `base` holds higher above the
+    /// lowest paw than `posture` holds it, by more than [`HELD_UP`], fully from
+    /// [`HELD_HIGH`] (linear between). A walk swings each leg about its fitted pose, so
+    /// a leg fitted raised (a pawing horse: the SPAR3D horse's right fore, 0.40 body
+    /// lengths up) swings higher still, its hoof up past the back; put down instead,
+    /// its splats, fitted to a folded leg, spread over a straight one. Held as fitted,
+    /// it stays the leg the views showed while the others walk.
+    pub fn held_up(
+        &self,
+        model: &BodyModel,
+        base: &BodyParams,
+        posture: &Posture,
+    ) -> Result<Vec<f32>, RigError> {
+        let mut lbs = Lbs::new();
+        let mut heights = |p: &BodyParams| -> Result<Vec<f32>, RigError> {
+            let h: Vec<f32> = self
+                .paws(&lbs.forward(model, p)?.verts)
+                .iter()
+                .map(|x| x.0)
+                .collect();
+            let low = h.iter().copied().fold(f32::MAX, f32::min);
+            Ok(h.iter().map(|x| x - low).collect())
+        };
+        let held = heights(base)?;
+        let mut standing = base.clone();
+        standing.pose = posture.pose();
+        let kept = heights(&standing)?;
+        let mut out = vec![0.0; model.num_joints()];
+        for ((chain, h), k) in self.chains.iter().zip(&held).zip(&kept) {
+            let w = ((h - k - HELD_UP) / (HELD_HIGH - HELD_UP)).clamp(0.0, 1.0);
+            for &j in chain {
+                out[j] = w;
+            }
+        }
+        Ok(out)
     }
 
     /// How far the lowest point of `verts` is below the floor, body lengths (≥ 0).

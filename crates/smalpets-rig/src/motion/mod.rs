@@ -183,8 +183,6 @@ impl Motion {
     }
 
     /// `n` frames at `fps` from the start (a loop repeats; a one-shot holds its end).
-    /// A loop is timed so that a whole number of frames spans it (its frame count at
-    /// `fps` over its duration), so repeating the frames closes the loop exactly.
     pub fn frames_n(
         &self,
         model: &BodyModel,
@@ -194,17 +192,26 @@ impl Motion {
         n: usize,
     ) -> Vec<BodyParams> {
         let player = self.player(model, base, posture);
+        self.times(fps, n).map(|t| player.at(base, t)).collect()
+    }
+
+    /// The times of `n` frames at `fps` from the start: a loop is timed so that a whole
+    /// number of frames spans it (its frame count at `fps` over its duration), so
+    /// repeating the frames closes the loop exactly.
+    fn times(&self, fps: f32, n: usize) -> impl Iterator<Item = f32> {
         let dt = if self.looping() {
             self.duration() / self.frame_count(fps) as f32
         } else {
             1.0 / fps
         };
-        (0..n).map(|i| player.at(base, i as f32 * dt)).collect()
+        (0..n).map(move |i| i as f32 * dt)
     }
 
     /// `n` frames (one play for `None`) of the motion on `avatar`: on top of its fitted
-    /// parameters, from its posture, and kept on its ground ([`ground::settle`]: no
-    /// frame sinks the body below its floor, planted paws stay where they were set down).
+    /// parameters, from its posture, holding still the legs it holds up
+    /// ([`ground::Ground::held_up`]), and kept on its ground ([`ground::settle`]: no
+    /// frame sinks the body below its floor, planted paws stay where they were set
+    /// down).
     pub fn frames_on(
         &self,
         model: &BodyModel,
@@ -214,8 +221,13 @@ impl Motion {
     ) -> Result<Vec<BodyParams>, RigError> {
         let posture = avatar.posture_on(model);
         let n = n.unwrap_or_else(|| self.frame_count(fps));
-        let mut frames = self.frames_n(model, &avatar.params, &posture, fps, n);
         let ground = ground::Ground::new(model, &avatar.rest_verts, Vec3::from(avatar.up));
+        let mut player = self.player(model, &avatar.params, &posture);
+        player.held = ground.held_up(model, &avatar.params, &posture)?;
+        let mut frames: Vec<BodyParams> = self
+            .times(fps, n)
+            .map(|t| player.at(&avatar.params, t))
+            .collect();
         ground::settle(&mut frames, model, &ground)?;
         Ok(frames)
     }
@@ -232,6 +244,7 @@ impl Motion {
             kind,
             body_length,
             orient: Quat::from_scaled_axis(Vec3::from_array(base.global_orient)),
+            held: Vec::new(),
         }
     }
 }
@@ -261,18 +274,29 @@ struct Player {
     kind: Prepared,
     body_length: f32,
     orient: Quat,
+    /// Per joint, how far its rotations are held back (none: all played in full).
+    held: Vec<f32>,
 }
 
 impl Player {
-    fn at(&self, base: &BodyParams, t: f32) -> BodyParams {
-        let (deltas, root) = match &self.kind {
+    /// Joint rotations on top of the base pose and root offset (model units, body
+    /// frame) at `t` seconds.
+    fn deltas(&self, t: f32) -> (Vec<Quat>, Vec3) {
+        match &self.kind {
             Prepared::Clip(c) => {
                 let (d, r) = c.sample(t);
                 (d, r * self.body_length)
             }
             Prepared::Gait(g) => g.sample(t),
             Prepared::Sequence(s, joints) => s.sample(t, *joints),
-        };
+        }
+    }
+
+    fn at(&self, base: &BodyParams, t: f32) -> BodyParams {
+        let (mut deltas, root) = self.deltas(t);
+        for (d, &w) in deltas.iter_mut().zip(&self.held) {
+            *d = d.slerp(Quat::IDENTITY, w);
+        }
         let mut p = pose::apply(base, &deltas);
         let shift = base.scale * (self.orient * root);
         for c in 0..3 {
