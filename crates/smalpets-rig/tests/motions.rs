@@ -320,9 +320,10 @@ fn a_leg_fitted_raised_is_held_as_fitted_while_the_others_walk() {
     let top = rest.iter().copied().fold(0.0, f32::max);
     assert!(top > motion::ground::HELD_HIGH, "the paw is up: {rest:?}");
     let held = ground
-        .held_up(m, &avatar.params, &Posture::stand(m))
+        .held_up(m, &avatar.params, &Posture::stand(m), true)
         .unwrap();
-    for (j, &w) in held.iter().enumerate() {
+    assert_eq!(held.travel, 1.0, "three legs walk on");
+    for (j, &w) in held.joints.iter().enumerate() {
         assert_eq!(w, if raised.contains(&j) { 1.0 } else { 0.0 }, "joint {j}");
     }
     let angle = |p: &BodyParams, q: &BodyParams, j: usize| {
@@ -360,4 +361,45 @@ fn a_leg_fitted_raised_is_held_as_fitted_while_the_others_walk() {
         assert!(h < top + 0.05, "the paw rose to {h} from {top}");
     }
     assert!(swung > 0.3, "the other legs walk: {swung}");
+}
+
+#[test]
+fn a_sitting_avatar_walks_with_its_front_legs_and_keeps_its_haunches_folded() {
+    let m = quadruped::builtin();
+    let sitting = BodyParams {
+        pose: Posture::named(m, "sit").unwrap().pose(),
+        ..dog()
+    };
+    let mut avatar = surface_avatar(m, &sitting, 1500, 3).unwrap();
+    avatar.posture = "sit".into();
+    let hind = [
+        "LLegBack1",
+        "LLegBack2",
+        "LLegBack3",
+        "RLegBack1",
+        "RLegBack2",
+        "RLegBack3",
+    ]
+    .map(|n| m.joint_index(n).unwrap());
+    let fore = m.joint_index("LLeg1").unwrap();
+    let walk = motion::named("walk").unwrap();
+    // Played as on a standing body, the stride folds the hind knees past the sitting fold.
+    let unheld = walk.frames(m, &sitting, &Posture::named(m, "sit").unwrap(), 24.0);
+    let knee = m.joint_index("LLegBack2").unwrap();
+    assert!(unheld.iter().any(|f| joint_angle(f, &sitting, knee) > 0.3));
+    let frames = walk.frames_on(m, &avatar, 24.0, None).unwrap();
+    let mut swung = 0.0f32;
+    for f in &frames {
+        for &j in &hind {
+            assert!(joint_angle(f, &sitting, j) < 1e-3, "joint {j} moved");
+        }
+        swung = swung.max(joint_angle(f, &sitting, fore));
+        // Without hind legs that step, the body stays where it sat (it bobs).
+        let moved = glam::Vec3::from(f.transl) - glam::Vec3::from(sitting.transl);
+        assert!(
+            moved.truncate().length() < 0.01 * sitting.scale,
+            "the body moved by {moved}"
+        );
+    }
+    assert!(swung > 0.3, "the front legs paddle: {swung}");
 }

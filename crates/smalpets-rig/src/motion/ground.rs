@@ -58,6 +58,14 @@ pub const HELD_UP: f32 = 0.06;
 /// one (0.18).
 pub const HELD_HIGH: f32 = 0.18;
 
+/// Leg lengths above the lowest paw below which a leg's top joint counts as folded
+/// under the body for a stepping motion: a tenth of a leg above
+/// [`super::posture::LOWERED`], below which hips and shoulders count as lowered (the
+/// built-in dog holds them at 1.03–1.07 standing, 0.50 lying).
+pub const FOLDED_UNDER: f32 = super::posture::LOWERED + 0.1;
+/// How far below [`FOLDED_UNDER`] a leg is held entirely.
+pub const FOLDED_BAND: f32 = 0.2;
+
 /// The lowest height of flat `verts` (`V × 3`) along `up`.
 fn lowest(verts: &[f32], up: Vec3) -> f32 {
     verts
@@ -126,39 +134,73 @@ impl Ground {
     }
 
     /// Per joint, how far a motion's rotations are held back on it (0: played in full,
-    /// 1: not at all): the joints of each leg whose paw `base` holds higher above the
-    /// lowest paw than `posture` holds it, by more than [`HELD_UP`], fully from
-    /// [`HELD_HIGH`] (linear between). A walk swings each leg about its fitted pose, so
-    /// a leg fitted raised (a pawing horse: the SPAR3D horse's right fore, 0.40 body
-    /// lengths up) swings higher still, its hoof up past the back; put down instead,
-    /// its splats, fitted to a folded leg, spread over a straight one. Held as fitted,
-    /// it stays the leg the views showed while the others walk.
+    /// 1: not at all).
+    ///
+    /// Held are the joints of each leg whose paw `base` holds higher above the lowest
+    /// paw than `posture` holds it, by more than [`HELD_UP`], fully from [`HELD_HIGH`]
+    /// (linear between). A walk swings each leg about its fitted pose, so a leg fitted
+    /// raised (a pawing horse: the SPAR3D horse's right fore, 0.40 body lengths up)
+    /// swings higher still, its hoof up past the back; put down instead, its splats,
+    /// fitted to a folded leg, spread over a straight one. Held as fitted, it stays the
+    /// leg the views showed while the others walk.
+    ///
+    /// For a motion that steps (`stepping`: a gait), so are the legs folded under the
+    /// body: those whose top joint (hip or shoulder) stands lower above the lowest paw
+    /// than [`FOLDED_UNDER`] leg lengths, fully [`FOLDED_BAND`] below it (linear between;
+    /// [`super::posture::LOWERED`] is the band's middle). A sitting dog's haunches
+    /// (hip at 0.41–0.46 on the SPAR3D husky) are folded as far as a knee goes, and
+    /// the stride's fold on top crumples the shin into the thigh; standing them up
+    /// unfolds splats that were fitted to a fold over a straight leg. A body with a leg
+    /// folded under it does not travel (the paw would drag): `Held::travel`.
     pub fn held_up(
         &self,
         model: &BodyModel,
         base: &BodyParams,
         posture: &Posture,
-    ) -> Result<Vec<f32>, RigError> {
+        stepping: bool,
+    ) -> Result<Held, RigError> {
         let mut lbs = Lbs::new();
-        let mut heights = |p: &BodyParams| -> Result<Vec<f32>, RigError> {
-            let h: Vec<f32> = self
-                .paws(&lbs.forward(model, p)?.verts)
+        let mut heights = |p: &BodyParams| -> Result<(Vec<f32>, Vec<f32>), RigError> {
+            let posed = lbs.forward(model, p)?;
+            let paws: Vec<f32> = self.paws(&posed.verts).iter().map(|x| x.0).collect();
+            let low = paws.iter().copied().fold(f32::MAX, f32::min);
+            let floor = self.floor + low * self.body;
+            // Each leg's top joint above the lowest paw, in lengths of the leg.
+            let at = |js: &[f32], j: usize| Vec3::from_slice(&js[3 * j..3 * j + 3]);
+            let tops = self
+                .chains
                 .iter()
-                .map(|x| x.0)
+                .map(|c| {
+                    let length: f32 = c
+                        .windows(2)
+                        .map(|b| {
+                            at(&posed.rest_joints, b[0]).distance(at(&posed.rest_joints, b[1]))
+                        })
+                        .sum();
+                    (at(&posed.joints, c[0]).dot(self.up) - floor) / (p.scale * length).max(1e-9)
+                })
                 .collect();
-            let low = h.iter().copied().fold(f32::MAX, f32::min);
-            Ok(h.iter().map(|x| x - low).collect())
+            Ok((paws.iter().map(|x| x - low).collect(), tops))
         };
-        let held = heights(base)?;
+        let (held, tops) = heights(base)?;
         let mut standing = base.clone();
         standing.pose = posture.pose();
-        let kept = heights(&standing)?;
-        let mut out = vec![0.0; model.num_joints()];
-        for ((chain, h), k) in self.chains.iter().zip(&held).zip(&kept) {
-            let w = ((h - k - HELD_UP) / (HELD_HIGH - HELD_UP)).clamp(0.0, 1.0);
+        let (kept, _) = heights(&standing)?;
+        let mut out = Held {
+            joints: vec![0.0; model.num_joints()],
+            travel: 1.0,
+        };
+        for (((chain, h), k), top) in self.chains.iter().zip(&held).zip(&kept).zip(&tops) {
+            let raised = ((h - k - HELD_UP) / (HELD_HIGH - HELD_UP)).clamp(0.0, 1.0);
+            let folded = if stepping {
+                ((FOLDED_UNDER - top) / FOLDED_BAND).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
             for &j in chain {
-                out[j] = w;
+                out.joints[j] = raised.max(folded);
             }
+            out.travel = out.travel.min(1.0 - folded);
         }
         Ok(out)
     }
@@ -167,6 +209,15 @@ impl Ground {
     pub fn penetration(&self, verts: &[f32]) -> f32 {
         ((self.floor - lowest(verts, self.up)) / self.body).max(0.0)
     }
+}
+
+/// What a motion holds back on one avatar ([`Ground::held_up`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Held {
+    /// Per joint: 0 plays the motion's rotation in full, 1 not at all.
+    pub joints: Vec<f32>,
+    /// The fraction of its forward travel the body keeps.
+    pub travel: f32,
 }
 
 /// Paw sliding over a sequence of posed meshes: for each paw, over each run of frames

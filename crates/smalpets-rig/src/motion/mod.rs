@@ -208,8 +208,8 @@ impl Motion {
     }
 
     /// `n` frames (one play for `None`) of the motion on `avatar`: on top of its fitted
-    /// parameters, from its posture, holding still the legs it holds up
-    /// ([`ground::Ground::held_up`]), and kept on its ground ([`ground::settle`]: no
+    /// parameters, from its posture, holding still the legs it holds up (and, for a
+    /// gait, the legs folded under it: [`ground::Ground::held_up`]), and kept on its ground ([`ground::settle`]: no
     /// frame sinks the body below its floor, planted paws stay where they were set
     /// down).
     pub fn frames_on(
@@ -223,7 +223,8 @@ impl Motion {
         let n = n.unwrap_or_else(|| self.frame_count(fps));
         let ground = ground::Ground::new(model, &avatar.rest_verts, Vec3::from(avatar.up));
         let mut player = self.player(model, &avatar.params, &posture);
-        player.held = ground.held_up(model, &avatar.params, &posture)?;
+        let stepping = matches!(self.kind, MotionKind::Gait(_));
+        player.held = Some(ground.held_up(model, &avatar.params, &posture, stepping)?);
         let mut frames: Vec<BodyParams> = self
             .times(fps, n)
             .map(|t| player.at(&avatar.params, t))
@@ -244,7 +245,7 @@ impl Motion {
             kind,
             body_length,
             orient: Quat::from_scaled_axis(Vec3::from_array(base.global_orient)),
-            held: Vec::new(),
+            held: None,
         }
     }
 }
@@ -274,8 +275,8 @@ struct Player {
     kind: Prepared,
     body_length: f32,
     orient: Quat,
-    /// Per joint, how far its rotations are held back (none: all played in full).
-    held: Vec<f32>,
+    /// What the avatar holds back (none: the motion plays in full).
+    held: Option<ground::Held>,
 }
 
 impl Player {
@@ -293,9 +294,12 @@ impl Player {
     }
 
     fn at(&self, base: &BodyParams, t: f32) -> BodyParams {
-        let (mut deltas, root) = self.deltas(t);
-        for (d, &w) in deltas.iter_mut().zip(&self.held) {
-            *d = d.slerp(Quat::IDENTITY, w);
+        let (mut deltas, mut root) = self.deltas(t);
+        if let Some(held) = &self.held {
+            for (d, &w) in deltas.iter_mut().zip(&held.joints) {
+                *d = d.slerp(Quat::IDENTITY, w);
+            }
+            root.x *= held.travel;
         }
         let mut p = pose::apply(base, &deltas);
         let shift = base.scale * (self.orient * root);
