@@ -144,6 +144,12 @@ impl Camera {
         Some((k.fx * p.x / p.z + k.cx, k.fy * p.y / p.z + k.cy, p.z))
     }
 
+    /// How wide one pixel is at world point `p` (world units; None behind `near`).
+    pub fn pixel_size_at(&self, p_in_world: Vec3) -> Option<f32> {
+        let z = self.camera_from_world.transform_point3(p_in_world).z;
+        (z >= self.near).then(|| z / self.intrinsics.fx)
+    }
+
     /// The OpenCV world_from_camera 4×4 matrix (the COLMAP/OpenCV convention).
     pub fn to_opencv_world_from_camera(&self) -> Mat4 {
         Mat4::from(self.world_from_camera())

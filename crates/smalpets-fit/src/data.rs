@@ -103,6 +103,18 @@ impl TrainData {
 
     /// The training views' indices, each once (a view can be listed several times to
     /// weigh it).
+    /// The median over the training views of how wide a pixel is at `p` (world units):
+    /// the footprint the Gaussians there were trained at.
+    pub fn pixel_size_at(&self, p: glam::Vec3) -> Option<f32> {
+        let mut sizes: Vec<f32> = self
+            .train_indices()
+            .iter()
+            .filter_map(|&i| self.views[i].camera.pixel_size_at(p))
+            .collect();
+        sizes.sort_by(f32::total_cmp);
+        sizes.get(sizes.len() / 2).copied()
+    }
+
     pub fn train_indices(&self) -> Vec<usize> {
         let mut seen = vec![false; self.views.len()];
         self.train

@@ -27,5 +27,5 @@ mod sh;
 mod tiles;
 
 pub use error::RasterError;
-pub use options::{GaussianGrads, ImageGrads, RenderOptions, RenderOutput};
+pub use options::{EPS2D, GaussianGrads, ImageGrads, RenderOptions, RenderOutput, eps2d_for};
 pub use rasterizer::Rasterizer;

@@ -17,11 +17,29 @@ pub struct RenderOptions {
     pub sh_degree: Option<usize>,
 }
 
+/// The screen-space low-pass filter Gaussians are trained with, px² (3DGS's).
+pub const EPS2D: f32 = 0.3;
+
+/// The low-pass filter (px²) that draws each Gaussian with the footprint it was trained
+/// with, when pixels are `render_pixel` wide at the subject where training pixels were
+/// `train_pixel` wide (both in world units): rendered finer than it was trained, a
+/// Gaussian smaller than a training pixel, which training only ever saw blurred to one
+/// by the filter, shows as a speck (a coat of dark and light dots at 4× the training
+/// size). Coarser renders keep [`EPS2D`] in their own pixels.
+pub fn eps2d_for(train_pixel: f32, render_pixel: f32) -> f32 {
+    let ratio = if render_pixel > 0.0 && train_pixel.is_finite() {
+        (train_pixel / render_pixel).max(1.0)
+    } else {
+        1.0
+    };
+    EPS2D * ratio * ratio
+}
+
 impl Default for RenderOptions {
     fn default() -> Self {
         Self {
             background: [0.0; 3],
-            eps2d: 0.3,
+            eps2d: EPS2D,
             antialiased: false,
             sh_degree: None,
         }

@@ -122,6 +122,10 @@ pub struct Avatar {
     /// sitting body's root points up along its back). Files without it are read as +z,
     /// the SMAL world frame every asset and photo fit works in.
     pub up: [f32; 3],
+    /// How wide a training pixel was at the body (scene units): renders finer than
+    /// that draw each Gaussian with the footprint it was trained with
+    /// (`smalpets_raster::eps2d_for`). None in files from before it was recorded.
+    pub train_pixel: Option<f32>,
     /// The posture the body was fitted in (a name of [`POSTURES`]): clips keyed from
     /// the standing body play relative to it. Files without it are read as `stand`.
     pub posture: String,
@@ -178,6 +182,9 @@ impl Avatar {
             .f32("scene.up", &[3], &self.up);
         if let Some(d) = &p.offsets {
             w.f32("params.offsets", &[nv, 3], d);
+        }
+        if let Some(t) = self.train_pixel {
+            w.f32("scene.train_pixel", &[1], &[t]);
         }
         w.write(path)?;
         Ok(())
@@ -273,6 +280,17 @@ impl Avatar {
         } else {
             [0.0, 0.0, 1.0]
         };
+        let train_pixel = if r.has("scene.train_pixel") {
+            let t = r.f32("scene.train_pixel", &[Some(1)])?[0];
+            if !(t.is_finite() && t > 0.0) {
+                return Err(r
+                    .field_error("scene.train_pixel", "is not a positive length")
+                    .into());
+            }
+            Some(t)
+        } else {
+            None
+        };
         let posture = r.meta_opt("posture").unwrap_or("stand");
         if !POSTURES.contains(&posture) {
             return Err(r
@@ -296,6 +314,7 @@ impl Avatar {
             gaussians,
             skinning,
             up,
+            train_pixel,
             posture: posture.to_string(),
             provenance: r.meta_opt("provenance").unwrap_or("{}").to_string(),
         })
@@ -364,6 +383,7 @@ mod tests {
             gaussians: g,
             skinning,
             up: [0.0, 0.6, 0.8],
+            train_pixel: Some(0.0125),
             posture: "sit".into(),
             provenance: "{\"source\":\"test\"}".into(),
         }

@@ -165,6 +165,7 @@ pub fn surface_avatar(
         gaussians: g,
         skinning,
         up: [0.0, 0.0, 1.0],
+        train_pixel: None,
         posture: "stand".into(),
         provenance: format!("{{\"source\":\"surface_avatar\",\"seed\":{seed}}}"),
     })

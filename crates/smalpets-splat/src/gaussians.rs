@@ -44,6 +44,18 @@ impl Gaussians {
         sh_coeffs(self.sh_degree)
     }
 
+    /// The mean of the means (the origin for an empty cloud).
+    pub fn centroid(&self) -> [f32; 3] {
+        let mut sum = [0.0f64; 3];
+        for m in self.means.chunks_exact(3) {
+            for c in 0..3 {
+                sum[c] += m[c] as f64;
+            }
+        }
+        let n = self.len().max(1) as f64;
+        sum.map(|s| (s / n) as f32)
+    }
+
     /// Appends one Gaussian; `sh` holds `3 × coeffs()` values in the layout above.
     pub fn push(
         &mut self,

@@ -453,6 +453,7 @@ fn body_models_and_avatars_that_do_not_fit() {
         skinning: smalpets_rig::skinning::FaceSkinning::bake(&good.v_template, &good.faces, &g, 2),
         gaussians: g,
         up: [0.0, 0.0, 1.0],
+        train_pixel: None,
         posture: "stand".into(),
         provenance: "{}".into(),
     };

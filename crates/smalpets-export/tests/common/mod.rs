@@ -81,6 +81,7 @@ pub fn avatar(per_face: usize) -> Avatar {
         gaussians: g,
         skinning,
         up: [0.0, 0.0, 1.0],
+        train_pixel: None,
         posture: "stand".into(),
         provenance: "{\"source\":\"synthetic test avatar\"}".into(),
     }

@@ -168,7 +168,7 @@ pub fn play(
             .progress_chars("=> "),
     );
     bar.set_prefix("render");
-    let mut painter = Painter::default();
+    let mut painter = Painter::of(driver.avatar());
     for (i, cam) in cams.iter().enumerate() {
         let g = match frames {
             Frames::Params(ps) => driver.pose(&ps[i])?,

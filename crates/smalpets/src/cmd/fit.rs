@@ -322,6 +322,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         gaussians: out.stage2.clone(),
         skinning,
         up: up.to_array(),
+        train_pixel: data.pixel_size_at(glam::Vec3::from(out.stage2.centroid())),
         posture: posture.clone(),
         provenance: json!({ "input": input, "preset": opts.preset, "seed": opts.seed }).to_string(),
     };

@@ -76,6 +76,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "posture:      {} (clips keyed from standing play from it)",
         av.posture
     );
+    if let Some(t) = av.train_pixel {
+        println!("trained at:   {t:.5} scene units per pixel (finer renders keep that footprint)");
+    }
     println!("provenance:   {}", av.provenance);
     Ok(())
 }

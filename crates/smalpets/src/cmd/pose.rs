@@ -58,7 +58,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     driver.pose(&params)?;
     if png {
         let cam = stage::still(a.size, &avatar, driver.verts());
-        let img = stage::Painter::default().paint(driver.gaussians(), &cam)?;
+        let img = stage::Painter::of(&avatar).paint(driver.gaussians(), &cam)?;
         super::model::render::write_png(&a.output, &img)?;
     } else {
         let g = driver.gaussians();

@@ -53,7 +53,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             );
         }
         let cam = stage::still(a.size, &avatar, &avatar.rest_verts);
-        let img = stage::Painter::default().paint(&avatar.gaussians, &cam)?;
+        let img = stage::Painter::of(&avatar).paint(&avatar.gaussians, &cam)?;
         super::model::render::write_png(&a.output, &img)?;
         println!("wrote {}", a.output.display());
         return Ok(());

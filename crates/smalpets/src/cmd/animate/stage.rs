@@ -14,7 +14,7 @@
 use glam::{Affine3A, Quat, Vec3};
 use image::RgbaImage;
 use smalpets_core::camera::{Camera, Intrinsics};
-use smalpets_raster::{Rasterizer, RenderOptions};
+use smalpets_raster::{EPS2D, Rasterizer, RenderOptions, eps2d_for};
 use smalpets_rig::avatar::Avatar;
 use smalpets_splat::Gaussians;
 
@@ -159,17 +159,33 @@ pub fn subsample(verts: &[f32], step: usize) -> Vec<Vec3> {
         .collect()
 }
 
-/// Renders Gaussians over the backdrop, reusing the rasterizer's buffers.
-#[derive(Debug, Default)]
+/// Renders an avatar's Gaussians over the backdrop, reusing the rasterizer's buffers.
+#[derive(Debug)]
 pub struct Painter {
     raster: Rasterizer,
+    /// The avatar's training pixel width (`Avatar::train_pixel`).
+    train_pixel: Option<f32>,
 }
 
 impl Painter {
+    /// A painter of `avatar`'s Gaussians (posed or not), which draws each with the
+    /// footprint it was trained with.
+    pub fn of(avatar: &Avatar) -> Self {
+        Self {
+            raster: Rasterizer::default(),
+            train_pixel: avatar.train_pixel,
+        }
+    }
+
     /// The picture of `g` from `cam`, opaque RGBA.
     pub fn paint(&mut self, g: &Gaussians, cam: &Camera) -> anyhow::Result<RgbaImage> {
+        let here = cam.pixel_size_at(Vec3::from(g.centroid()));
         let opts = RenderOptions {
             background: BACKDROP,
+            eps2d: match (self.train_pixel, here) {
+                (Some(trained), Some(here)) => eps2d_for(trained, here),
+                _ => EPS2D,
+            },
             ..Default::default()
         };
         let out = self.raster.render(g, cam, &opts)?;
