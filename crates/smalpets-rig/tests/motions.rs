@@ -322,7 +322,7 @@ fn a_leg_fitted_raised_is_held_as_fitted_while_the_others_walk() {
     let held = ground
         .held_up(m, &avatar.params, &Posture::stand(m), true)
         .unwrap();
-    assert_eq!(held.travel, 1.0, "three legs walk on");
+    assert_eq!(held.stride, 1.0, "three legs walk on");
     for (j, &w) in held.joints.iter().enumerate() {
         assert_eq!(w, if raised.contains(&j) { 1.0 } else { 0.0 }, "joint {j}");
     }
@@ -364,7 +364,7 @@ fn a_leg_fitted_raised_is_held_as_fitted_while_the_others_walk() {
 }
 
 #[test]
-fn a_sitting_avatar_walks_with_its_front_legs_and_keeps_its_haunches_folded() {
+fn a_sitting_avatar_steps_with_its_front_legs_and_keeps_its_haunches_folded() {
     let m = quadruped::builtin();
     let sitting = BodyParams {
         pose: Posture::named(m, "sit").unwrap().pose(),
@@ -381,7 +381,7 @@ fn a_sitting_avatar_walks_with_its_front_legs_and_keeps_its_haunches_folded() {
         "RLegBack3",
     ]
     .map(|n| m.joint_index(n).unwrap());
-    let fore = m.joint_index("LLeg1").unwrap();
+    let elbow = m.joint_index("LLeg2").unwrap();
     let walk = motion::named("walk").unwrap();
     // Played as on a standing body, the stride folds the hind knees past the sitting fold.
     let unheld = walk.frames(m, &sitting, &Posture::named(m, "sit").unwrap(), 24.0);
@@ -393,7 +393,7 @@ fn a_sitting_avatar_walks_with_its_front_legs_and_keeps_its_haunches_folded() {
         for &j in &hind {
             assert!(joint_angle(f, &sitting, j) < 1e-3, "joint {j} moved");
         }
-        swung = swung.max(joint_angle(f, &sitting, fore));
+        swung = swung.max(joint_angle(f, &sitting, elbow));
         // Without hind legs that step, the body stays where it sat (it bobs).
         let moved = glam::Vec3::from(f.transl) - glam::Vec3::from(sitting.transl);
         assert!(
@@ -401,5 +401,12 @@ fn a_sitting_avatar_walks_with_its_front_legs_and_keeps_its_haunches_folded() {
             "the body moved by {moved}"
         );
     }
-    assert!(swung > 0.3, "the front legs paddle: {swung}");
+    // The front legs step on the spot: they lift and fold, and sweep no stance
+    // through which their paws would slide.
+    assert!(swung > 0.3, "the front legs step: {swung}");
+    let mut driver = Driver::new(m, &avatar).unwrap();
+    for name in ["walk", "trot", "gallop"] {
+        let q = measure(&mut driver, &motion::named(name).unwrap(), 24.0, 48, 500).unwrap();
+        assert!(q.paw_slide < 0.005, "{name}: {q:?}");
+    }
 }

@@ -151,7 +151,8 @@ impl Ground {
     /// (hip at 0.41–0.46 on the SPAR3D husky) are folded as far as a knee goes, and
     /// the stride's fold on top crumples the shin into the thigh; standing them up
     /// unfolds splats that were fitted to a fold over a straight leg. A body with a leg
-    /// folded under it does not travel (the paw would drag): `Held::travel`.
+    /// folded under it does not travel (the paw would drag), so a gait's legs step on
+    /// the spot: `Held::stride`.
     pub fn held_up(
         &self,
         model: &BodyModel,
@@ -188,7 +189,7 @@ impl Ground {
         let (kept, _) = heights(&standing)?;
         let mut out = Held {
             joints: vec![0.0; model.num_joints()],
-            travel: 1.0,
+            stride: 1.0,
         };
         for (((chain, h), k), top) in self.chains.iter().zip(&held).zip(&kept).zip(&tops) {
             let raised = ((h - k - HELD_UP) / (HELD_HIGH - HELD_UP)).clamp(0.0, 1.0);
@@ -200,7 +201,7 @@ impl Ground {
             for &j in chain {
                 out.joints[j] = raised.max(folded);
             }
-            out.travel = out.travel.min(1.0 - folded);
+            out.stride = out.stride.min(1.0 - folded);
         }
         Ok(out)
     }
@@ -216,8 +217,9 @@ impl Ground {
 pub struct Held {
     /// Per joint: 0 plays the motion's rotation in full, 1 not at all.
     pub joints: Vec<f32>,
-    /// The fraction of its forward travel the body keeps.
-    pub travel: f32,
+    /// The share of its stride a gait keeps (and so of its no-slip travel): a seated
+    /// dog's front legs swept through a stance its haunches hold in place would slide.
+    pub stride: f32,
 }
 
 /// Paw sliding over a sequence of posed meshes: for each paw, over each run of frames

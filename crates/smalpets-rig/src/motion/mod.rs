@@ -191,7 +191,7 @@ impl Motion {
         fps: f32,
         n: usize,
     ) -> Vec<BodyParams> {
-        let player = self.player(model, base, posture);
+        let player = self.player(model, base, posture, 1.0);
         self.times(fps, n).map(|t| player.at(base, t)).collect()
     }
 
@@ -222,9 +222,10 @@ impl Motion {
         let posture = avatar.posture_on(model);
         let n = n.unwrap_or_else(|| self.frame_count(fps));
         let ground = ground::Ground::new(model, &avatar.rest_verts, Vec3::from(avatar.up));
-        let mut player = self.player(model, &avatar.params, &posture);
         let stepping = matches!(self.kind, MotionKind::Gait(_));
-        player.held = Some(ground.held_up(model, &avatar.params, &posture, stepping)?);
+        let held = ground.held_up(model, &avatar.params, &posture, stepping)?;
+        let mut player = self.player(model, &avatar.params, &posture, held.stride);
+        player.held = Some(held);
         let mut frames: Vec<BodyParams> = self
             .times(fps, n)
             .map(|t| player.at(&avatar.params, t))
@@ -233,12 +234,25 @@ impl Motion {
         Ok(frames)
     }
 
-    fn player(&self, model: &BodyModel, base: &BodyParams, posture: &Posture) -> Player {
+    /// The motion bound to `model` and `base`; a gait strides `stride` of its stride.
+    fn player(
+        &self,
+        model: &BodyModel,
+        base: &BodyParams,
+        posture: &Posture,
+        stride: f32,
+    ) -> Player {
         let joints = rest_joints(model, &base.betas);
         let body_length = body_length(&joints);
         let kind = match &self.kind {
             MotionKind::Clip(c) => Prepared::Clip(c.prepare(model, posture)),
-            MotionKind::Gait(g) => Prepared::Gait(g.prepare(model, &joints)),
+            MotionKind::Gait(g) => {
+                let g = Gait {
+                    stride: g.stride * stride,
+                    ..*g
+                };
+                Prepared::Gait(g.prepare(model, &joints))
+            }
             MotionKind::Sequence(s) => Prepared::Sequence(s.clone(), model.num_joints()),
         };
         Player {
@@ -294,12 +308,11 @@ impl Player {
     }
 
     fn at(&self, base: &BodyParams, t: f32) -> BodyParams {
-        let (mut deltas, mut root) = self.deltas(t);
+        let (mut deltas, root) = self.deltas(t);
         if let Some(held) = &self.held {
             for (d, &w) in deltas.iter_mut().zip(&held.joints) {
                 *d = d.slerp(Quat::IDENTITY, w);
             }
-            root.x *= held.travel;
         }
         let mut p = pose::apply(base, &deltas);
         let shift = base.scale * (self.orient * root);
