@@ -129,21 +129,48 @@ pub fn stance(model: &BodyModel, params: &BodyParams, up: Vec3) -> Option<Stance
         }
         Some(sum / n)
     };
-    // Mean position of the front (or hind) legs' top joints.
-    let tops = |front: bool| -> Option<Vec3> {
-        let legs = LEGS.iter().filter(|l| l.front == front);
-        let sum = legs
-            .map(|l| joint(&posed.joints, l.joints[0]))
-            .sum::<Option<Vec3>>()?;
-        Some(sum / 2.0)
-    };
-    let spine = (tops(true)? - tops(false)?).normalize_or_zero();
+    let spine = spine(model, &posed.joints)?;
     Some(Stance {
         pitch: spine.dot(up).clamp(-1.0, 1.0).asin(),
         hips: height(false)?,
         shoulders: height(true)?,
     })
 }
+
+/// The unit direction from the mean of the hind legs' top joints (hips) to the front
+/// legs' (shoulders) in posed `joints`; None without the SMAL leg joints.
+fn spine(model: &BodyModel, joints: &[f32]) -> Option<Vec3> {
+    let tops = |front: bool| -> Option<Vec3> {
+        let sum = LEGS
+            .iter()
+            .filter(|l| l.front == front)
+            .map(|l| {
+                let j = model.joint_index(l.joints[0])?;
+                Some(Vec3::from_slice(joints.get(3 * j..3 * j + 3)?))
+            })
+            .sum::<Option<Vec3>>()?;
+        Some(sum / 2.0)
+    };
+    Some((tops(true)? - tops(false)?).normalize_or_zero())
+}
+
+/// The way the body `params` poses faces along the floor (unit, level on `up`): from
+/// its hips to its shoulders, which a sitting or rearing body keeps, where its root's
+/// forward axis tilts up and turns with the fit (40° off on the SPAR3D husky, sitting).
+/// None without the SMAL leg joints, or for a spine within 25° of the vertical (a
+/// body on end, whose level remainder says little: a cat statue fitted upright).
+pub fn facing(model: &BodyModel, params: &BodyParams, up: Vec3) -> Option<Vec3> {
+    let posed = Lbs::new().forward(model, params).ok()?.joints.clone();
+    let s = spine(model, &posed)?;
+    let up = up.normalize_or_zero();
+    if s.dot(up).abs() > ON_END_COS {
+        return None;
+    }
+    (s - s.dot(up) * up).try_normalize()
+}
+
+/// cos 25°: a spine nearer the vertical than this stands on end.
+const ON_END_COS: f32 = 0.906;
 
 /// The posture a fitted body is in, read off its geometry rather than its joint
 /// angles: a body registered from the lying start can unfold its legs into a walking
@@ -192,6 +219,24 @@ pub fn start_pose(model: &BodyModel, name: &str) -> Option<Vec<f32>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_body_faces_from_its_hips_to_its_shoulders_sitting_or_turned() {
+        let m = smalpets_smal::quadruped::builtin();
+        let yaw = Vec3::new(0.0, 0.0, 0.7);
+        let want = Quat::from_scaled_axis(yaw) * Vec3::X;
+        for name in ["stand", "sit", "lie_down"] {
+            let mut p = BodyParams::zeros(m);
+            p.pose = start_pose(m, name).unwrap();
+            p.global_orient = yaw.to_array();
+            let f = facing(m, &p, Vec3::Z).unwrap();
+            assert!(f.dot(want) > 0.99 && f.z.abs() < 1e-6, "{name}: {f}");
+        }
+        // Stood on its tail, a body has no level way it faces.
+        let mut p = BodyParams::zeros(m);
+        p.global_orient = [0.0, -1.5, 0.0];
+        assert_eq!(facing(m, &p, Vec3::Z), None);
+    }
 
     #[test]
     fn postures_are_the_library_poses_and_stand_is_rest() {

@@ -152,7 +152,7 @@ pub fn plan_cameras(
             }
         }
     }
-    Ok(stage::plan(mode, size, avatar, &bodies, &roots))
+    Ok(stage::plan(mode, size, model, avatar, &bodies, &roots))
 }
 
 /// Skins and renders every frame into `sink`, with a progress bar on a terminal.

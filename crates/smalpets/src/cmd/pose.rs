@@ -57,7 +57,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let mut driver = Driver::new(&model, &avatar)?;
     driver.pose(&params)?;
     if png {
-        let cam = stage::still(a.size, &avatar, driver.verts());
+        let cam = stage::still(a.size, &model, &avatar, driver.verts());
         let img = stage::Painter::of(&avatar).paint(driver.gaussians(), &cam)?;
         super::model::render::write_png(&a.output, &img)?;
     } else {

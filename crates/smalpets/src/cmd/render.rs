@@ -52,7 +52,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
                 a.output.display()
             );
         }
-        let cam = stage::still(a.size, &avatar, &avatar.rest_verts);
+        let cam = stage::still(a.size, &model, &avatar, &avatar.rest_verts);
         let img = stage::Painter::of(&avatar).paint(&avatar.gaussians, &cam)?;
         super::model::render::write_png(&a.output, &img)?;
         println!("wrote {}", a.output.display());
@@ -75,7 +75,7 @@ pub fn write_turntable(
 ) -> anyhow::Result<PathBuf> {
     let mut sink = Sink::open(output)?;
     let up = Vec3::from(avatar.up);
-    let view = stage::side_view(avatar);
+    let view = stage::side_view(driver.model(), avatar);
     let pos = stage::subsample(&avatar.rest_verts, 1);
     let cams = stage::orbit(&pos, size, view, up, frames);
     let poses = Frames::Params(vec![avatar.params.clone(); frames]);

@@ -16,6 +16,8 @@ use image::RgbaImage;
 use smalpets_core::camera::{Camera, Intrinsics};
 use smalpets_raster::{EPS2D, Rasterizer, RenderOptions, eps2d_for};
 use smalpets_rig::avatar::Avatar;
+use smalpets_rig::motion::posture;
+use smalpets_smal::BodyModel;
 use smalpets_splat::Gaussians;
 
 use crate::cmd::model::render::frame_view;
@@ -41,21 +43,23 @@ pub enum CameraMode {
 
 /// The avatar's body's forward and left axes levelled on the scene's up, and that up:
 /// the camera stands on the ground, not on the body, whose own axes tilt with the pose
-/// (a sitting body's forward points at the sky).
-fn axes(avatar: &Avatar) -> (Vec3, Vec3, Vec3) {
+/// (a sitting body's forward points at the sky). Forward is the way the body faces
+/// (`posture::facing`), else its root's forward axis.
+fn axes(model: &BodyModel, avatar: &Avatar) -> (Vec3, Vec3, Vec3) {
     let up = Vec3::from(avatar.up);
     let r = Quat::from_scaled_axis(Vec3::from_array(avatar.params.global_orient));
     let level = |v: Vec3| (v - v.dot(up) * up).try_normalize();
     // A body rearing straight up has no level forward: its belly faces forward then.
-    let fwd = level(r * Vec3::X)
+    let fwd = posture::facing(model, &avatar.params, up)
+        .or_else(|| level(r * Vec3::X))
         .or_else(|| level(-(r * Vec3::Z)))
         .unwrap_or_else(|| up.any_orthonormal_vector());
     (fwd, up.cross(fwd), up)
 }
 
 /// The side-on three-quarter view direction (target → eye) of the avatar.
-pub fn side_view(avatar: &Avatar) -> Vec3 {
-    let (fwd, left, up) = axes(avatar);
+pub fn side_view(model: &BodyModel, avatar: &Avatar) -> Vec3 {
+    let (fwd, left, up) = axes(model, avatar);
     (0.45 * fwd + left + 0.3 * up).normalize()
 }
 
@@ -64,12 +68,13 @@ pub fn side_view(avatar: &Avatar) -> Vec3 {
 pub fn plan(
     mode: CameraMode,
     size: u32,
+    model: &BodyModel,
     avatar: &Avatar,
     bodies: &[Vec<Vec3>],
     roots: &[Vec3],
 ) -> Vec<Camera> {
     let up = Vec3::from(avatar.up);
-    let view = side_view(avatar);
+    let view = side_view(model, avatar);
     let n = bodies.len();
     let mode = match mode {
         CameraMode::Auto => {
@@ -145,9 +150,9 @@ fn shifted(cam: &Camera, t: Vec3) -> Camera {
 
 /// The side view of `avatar` that frames `verts` (`V × 3`, its body in some pose) for a
 /// single picture.
-pub fn still(size: u32, avatar: &Avatar, verts: &[f32]) -> Camera {
+pub fn still(size: u32, model: &BodyModel, avatar: &Avatar, verts: &[f32]) -> Camera {
     let pos: Vec<Vec3> = verts.chunks_exact(3).map(Vec3::from_slice).collect();
-    frame_view(&pos, size, side_view(avatar), Vec3::from(avatar.up))
+    frame_view(&pos, size, side_view(model, avatar), Vec3::from(avatar.up))
 }
 
 /// Every `step`-th vertex of a flat `V × 3` array (enough to frame a body).
@@ -223,7 +228,7 @@ mod tests {
                 bodies.push(subsample(&posed.verts, 3));
                 roots.push(Vec3::from_slice(&posed.joints[0..3]));
             }
-            let cams = plan(CameraMode::Auto, size, &avatar, &bodies, &roots);
+            let cams = plan(CameraMode::Auto, size, m, &avatar, &bodies, &roots);
             for (f, (cam, body)) in cams.iter().zip(&bodies).enumerate() {
                 let (mut u0, mut u1, mut v0, mut v1) = (f32::MAX, f32::MIN, f32::MAX, f32::MIN);
                 for p in body {
