@@ -15,7 +15,7 @@ use crate::stage1::cov_grad_matrix;
 use glam::Vec3;
 use rayon::prelude::*;
 use smalpets_core::camera::Camera;
-use smalpets_raster::{ImageGrads, RasterError, Rasterizer, RenderOptions};
+use smalpets_raster::{EPS2D, ImageGrads, RasterError, Rasterizer, RenderOptions};
 use smalpets_splat::Gaussians;
 use smalpets_splat::gaussians::logit;
 
@@ -27,7 +27,7 @@ const OPACITY: f32 = 0.99;
 /// beyond the mesh's outline.
 const OPTIONS: RenderOptions = RenderOptions {
     background: [0.0; 3],
-    eps2d: 0.3,
+    eps2d: EPS2D,
     antialiased: true,
     sh_degree: None,
 };

@@ -191,7 +191,7 @@ impl Motion {
         fps: f32,
         n: usize,
     ) -> Vec<BodyParams> {
-        let player = self.player(model, base, posture, 1.0);
+        let player = self.player(model, base, posture, None);
         self.times(fps, n).map(|t| player.at(base, t)).collect()
     }
 
@@ -209,9 +209,9 @@ impl Motion {
 
     /// `n` frames (one play for `None`) of the motion on `avatar`: on top of its fitted
     /// parameters, from its posture, holding still the legs it holds up (and, for a
-    /// gait, the legs folded under it: [`ground::Ground::held_up`]), and kept on its ground ([`ground::settle`]: no
-    /// frame sinks the body below its floor, planted paws stay where they were set
-    /// down).
+    /// gait, the legs folded under it: [`ground::Ground::held_up`]), and kept on its
+    /// ground ([`ground::settle`]: no frame sinks the body below its floor, planted paws
+    /// stay where they were set down).
     pub fn frames_on(
         &self,
         model: &BodyModel,
@@ -224,8 +224,7 @@ impl Motion {
         let ground = ground::Ground::new(model, &avatar.rest_verts, Vec3::from(avatar.up));
         let stepping = matches!(self.kind, MotionKind::Gait(_));
         let held = ground.held_up(model, &avatar.params, &posture, stepping)?;
-        let mut player = self.player(model, &avatar.params, &posture, held.stride);
-        player.held = Some(held);
+        let player = self.player(model, &avatar.params, &posture, Some(held));
         let mut frames: Vec<BodyParams> = self
             .times(fps, n)
             .map(|t| player.at(&avatar.params, t))
@@ -234,13 +233,13 @@ impl Motion {
         Ok(frames)
     }
 
-    /// The motion bound to `model` and `base`; a gait strides `stride` of its stride.
+    /// The motion bound to `model` and `base`, holding back what `held` says.
     fn player(
         &self,
         model: &BodyModel,
         base: &BodyParams,
         posture: &Posture,
-        stride: f32,
+        held: Option<ground::Held>,
     ) -> Player {
         let joints = rest_joints(model, &base.betas);
         let body_length = body_length(&joints);
@@ -248,7 +247,7 @@ impl Motion {
             MotionKind::Clip(c) => Prepared::Clip(c.prepare(model, posture)),
             MotionKind::Gait(g) => {
                 let g = Gait {
-                    stride: g.stride * stride,
+                    stride: g.stride * held.as_ref().map_or(1.0, |h| h.stride),
                     ..*g
                 };
                 Prepared::Gait(g.prepare(model, &joints))
@@ -259,7 +258,7 @@ impl Motion {
             kind,
             body_length,
             orient: Quat::from_scaled_axis(Vec3::from_array(base.global_orient)),
-            held: None,
+            held,
         }
     }
 }
