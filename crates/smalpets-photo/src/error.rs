@@ -50,6 +50,9 @@ pub enum PhotoError {
     /// Posing the body model failed (a model/parameter mismatch).
     #[error("the body fit to the photo failed")]
     Body(#[from] smalpets_smal::SmalError),
+    /// Posing an avatar's Gaussians failed (an avatar that does not fit its body model).
+    #[error("posing the avatar failed")]
+    Rig(#[from] smalpets_rig::RigError),
     /// Rendering the body's silhouette failed.
     #[error("rendering the fitted body failed")]
     Render(#[from] smalpets_raster::RasterError),

@@ -38,6 +38,14 @@ pub enum RigError {
         want: usize,
     },
     #[error(
+        "cannot read `{text}` as a pose or motion; the closest phrases understood are {closest} (others: {examples})"
+    )]
+    UnknownPhrase {
+        text: String,
+        closest: String,
+        examples: String,
+    },
+    #[error(
         "the avatar's body mesh ({verts} vertices, {faces} faces) is not the topology of body model `{model}` ({model_verts} vertices, {model_faces} faces)"
     )]
     AvatarModel {

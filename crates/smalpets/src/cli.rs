@@ -49,6 +49,9 @@ pub enum Command {
     Motions(crate::cmd::motions::Args),
     /// Play a motion on an avatar and write a GIF, an MP4 or PNG frames.
     Animate(crate::cmd::animate::Args),
+    /// Repose an avatar to a photo of a pet in the wanted pose, or to a phrase ("sit",
+    /// "give a paw", "look left"): writes the pose, a motion to it and a GIF of it.
+    Repose(crate::cmd::repose::Args),
     /// Render an avatar: a still picture or a turntable.
     Render(crate::cmd::render::Args),
     /// List and install the learned models (the salient-object segmenter of `fit --image`).

@@ -772,6 +772,57 @@ fn small_avatar(c: &Case, name: &str, foreign: bool) -> PathBuf {
 }
 
 #[test]
+fn repose_rejects_bad_inputs_and_leaves_no_folder() {
+    let c = Case::new();
+    small_avatar(&c, "dog.safetensors", false);
+    let out = c.path("out");
+    c.fails(
+        &["repose", "dog.safetensors", "--to", "moonwalk", "-o", "out"],
+        &["moonwalk", "`walk`"],
+        Some(&out),
+    );
+    c.fails(
+        &[
+            "repose",
+            "dog.safetensors",
+            "--target",
+            "missing.jpg",
+            "-o",
+            "out",
+        ],
+        &["missing.jpg"],
+        Some(&out),
+    );
+    c.write("notes.jpg", b"not a picture");
+    c.fails(
+        &[
+            "repose",
+            "dog.safetensors",
+            "--target",
+            "notes.jpg",
+            "-o",
+            "out",
+        ],
+        &["notes.jpg", "not a readable image"],
+        Some(&out),
+    );
+    c.fails(
+        &[
+            "repose",
+            "dog.safetensors",
+            "--to",
+            "sit",
+            "--seconds",
+            "0",
+            "-o",
+            "out",
+        ],
+        &["--seconds"],
+        Some(&out),
+    );
+}
+
+#[test]
 fn pose_and_animate_reject_bad_inputs() {
     let c = Case::new();
     small_avatar(&c, "dog.safetensors", false);

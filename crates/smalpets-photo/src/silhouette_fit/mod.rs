@@ -23,9 +23,11 @@
 
 pub mod hypotheses;
 pub mod loss;
+mod parts;
+mod splats;
 
 use glam::Vec3;
-use image::GrayImage;
+use image::{GrayImage, RgbaImage};
 use smalpets_core::adam::{Adam, AdamConfig};
 use smalpets_core::camera::Camera;
 use smalpets_smal::losses::{LaplacianLoss, PosePriorLoss, ShapePriorLoss, offsets_l2};
@@ -37,6 +39,7 @@ use crate::keypoints::Keypoint;
 use crate::mask_box::bounding_box;
 use loss::{ground_loss, lean_loss};
 use smalpets_fit::silhouette::{SoftSilhouette, blur, hard_iou, soft_iou_loss};
+use smalpets_rig::avatar::Avatar;
 
 /// Iteration counts and resolutions of the fit.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -144,6 +147,9 @@ struct Target {
     mask: Vec<f32>,
     /// Keypoints in this resolution's pixels.
     keypoints: Vec<Keypoint>,
+    /// Pixels by which the body's silhouette is grown before it is compared with the
+    /// mask ([`splats`]): 0 for a mask of the body itself.
+    rim: f32,
 }
 
 impl Target {
@@ -162,6 +168,7 @@ impl Target {
                     ..*k
                 })
                 .collect(),
+            rim: 0.0,
         }
     }
 
@@ -199,6 +206,11 @@ struct Fitter<'m> {
     verts: Vec<f32>,
     v_verts: Vec<f32>,
     bufs: [Vec<f32>; 5],
+    /// The silhouette grown by the target's rim, where each grown pixel came from, and
+    /// the gradient sent back there.
+    grown: Vec<f32>,
+    from: Vec<u32>,
+    routed: Vec<f32>,
 }
 
 impl<'m> Fitter<'m> {
@@ -244,6 +256,9 @@ impl<'m> Fitter<'m> {
             verts: Vec::new(),
             v_verts: Vec::new(),
             bufs: Default::default(),
+            grown: Vec::new(),
+            from: Vec::new(),
+            routed: Vec::new(),
         })
     }
 
@@ -293,18 +308,20 @@ impl<'m> Fitter<'m> {
         self.verts
             .extend_from_slice(&self.lbs.forward(model, &self.params)?.verts);
         let alpha = self.sil.render(&model.faces, &self.verts, &target.camera)?;
+        splats::dilate(alpha, (w, h), target.rim, &mut self.grown, &mut self.from);
         let [a, m, g, ga, tmp] = &mut self.bufs;
-        blur(alpha, w, h, sigma, tmp, a);
+        blur(&self.grown, w, h, sigma, tmp, a);
         blur(&target.mask, w, h, sigma, tmp, m);
         let loss = soft_iou_loss(a, m, g);
         blur(g, w, h, sigma, tmp, ga);
         self.v_verts.clear();
         self.v_verts.resize(self.verts.len(), 0.0);
+        splats::route_back(ga, &self.from, &mut self.routed);
         self.sil.backward(
             &model.faces,
             &self.verts,
             &target.camera,
-            ga,
+            &self.routed,
             &mut self.v_verts,
         )?;
         let joints = &self.lbs.posed().joints;
@@ -391,7 +408,14 @@ impl<'m> Fitter<'m> {
     fn iou(&mut self, target: &Target) -> Result<f32, PhotoError> {
         let verts = self.lbs.forward(self.model, &self.params)?.verts.clone();
         let alpha = self.sil.render(&self.model.faces, &verts, &target.camera)?;
-        Ok(hard_iou(alpha, &target.mask))
+        splats::dilate(
+            alpha,
+            target.size(),
+            target.rim,
+            &mut self.grown,
+            &mut self.from,
+        );
+        Ok(hard_iou(&self.grown, &target.mask))
     }
 }
 
@@ -436,6 +460,112 @@ pub fn fit_body(
     keypoints: &[Keypoint],
     schedule: &FitSchedule,
 ) -> Result<BodyFit, PhotoError> {
+    let mut body = BodyParams::zeros(model);
+    if let Some(f) = family.and_then(|f| model.family(f)) {
+        let n = f.mean.len().min(body.betas.len());
+        body.betas[..n].copy_from_slice(&f.mean[..n]);
+    }
+    let start = Start {
+        poses: postures(model, schedule),
+        body,
+        family,
+        shape: true,
+        avatar: None,
+    };
+    search(model, photo, mask, keypoints, schedule, start)
+}
+
+/// Fits the pose of an avatar's body (its β, scale and offsets kept) to `mask` seen by
+/// `photo`: `repose --target`. The avatar's own pose is one more start beside the
+/// schedule's postures, so a target close to it is found from it. The mask is the
+/// outline of the avatar's Gaussians, not of its body, and they reach past the body by
+/// a rim (fur, splats' footprints): the body is fitted to the mask eroded by that rim
+/// ([`splats`]), so that the Gaussians, not the body, meet the outline; and the
+/// starts are told apart by the Gaussians' colours against `colours` (the target
+/// photo, of the mask's size) as well as by the outline.
+pub fn fit_pose(
+    model: &BodyModel,
+    photo: &Camera,
+    mask: &GrayImage,
+    colours: &RgbaImage,
+    avatar: &Avatar,
+    schedule: &FitSchedule,
+) -> Result<BodyFit, PhotoError> {
+    let mut poses = vec![(OWN_POSE.to_string(), avatar.params.pose.clone())];
+    // A posture the avatar already holds would only repeat its own start.
+    poses.extend(
+        postures(model, schedule)
+            .into_iter()
+            .filter(|(_, p)| p != &avatar.params.pose),
+    );
+    let start = Start {
+        poses,
+        body: avatar.params.clone(),
+        family: None,
+        shape: false,
+        avatar: Some((avatar, colours)),
+    };
+    search(model, photo, mask, &[], schedule, start)
+}
+
+/// The learning rates of the refinement at the fine resolution (`depth`: the body's
+/// distance, which scales its translation's steps).
+fn fine_rates(depth: f32, betas: f32) -> Rates {
+    Rates {
+        orient: 0.01,
+        transl: 0.004 * depth,
+        betas,
+        pose: 0.02,
+        offsets: 0.0,
+    }
+}
+
+/// How many of the best coarse starts of a pose fit search their parts ([`parts`]): the
+/// coarse fit moves no joint, so a start's rank before the search says little about
+/// which heading explains a raised leg or a turned head.
+const PART_SEARCHES: usize = 3;
+/// Steps of the short refinement each of a pose fit's best starts gets before they are
+/// ranked: straight after the part search, an orientation a little off still hides
+/// which start explains the outline.
+const RANK_ITERS: usize = 60;
+/// Weight of the colour error against the outline's IoU in ranking a pose fit's starts.
+const W_COLOUR: f32 = 0.5;
+
+/// The name [`fit_pose`] gives the start from the body's own pose.
+pub const OWN_POSE: &str = "own";
+
+/// The schedule's starting postures on `model`, by name.
+fn postures(model: &BodyModel, schedule: &FitSchedule) -> Vec<(String, Vec<f32>)> {
+    schedule
+        .poses
+        .iter()
+        .filter_map(|n| smalpets_rig::motion::start_pose(model, n).map(|p| (n.clone(), p)))
+        .collect()
+}
+
+/// Where a fit starts and what it may change.
+struct Start<'a> {
+    /// β, scale and offsets (its orientation and translation are replaced).
+    body: BodyParams,
+    /// Named starting poses θ, each tried at every heading.
+    poses: Vec<(String, Vec<f32>)>,
+    family: Option<&'a str>,
+    /// Whether β is fitted and the per-vertex offsets closing the last gap are added;
+    /// without, only the orientation, translation and pose move.
+    shape: bool,
+    /// The avatar whose Gaussians drew the mask, when they did, and the target photo.
+    avatar: Option<(&'a Avatar, &'a RgbaImage)>,
+}
+
+/// Every heading from every starting pose, a coarse fit each; the best refined.
+fn search(
+    model: &BodyModel,
+    photo: &Camera,
+    mask: &GrayImage,
+    keypoints: &[Keypoint],
+    schedule: &FitSchedule,
+    start: Start,
+) -> Result<BodyFit, PhotoError> {
     // Fit in the animal's box, not the whole photo: a small animal in a wide frame would
     // be a few pixels at the working resolutions. The box camera keeps the photo's pose,
     // so the body comes out in the photo's camera space all the same.
@@ -451,25 +581,22 @@ pub fn fit_body(
         .collect();
     let coarse = Target::new(&boxed, &boxed_mask, &boxed_keypoints, schedule.coarse_size);
     let fine = Target::new(&boxed, &boxed_mask, &boxed_keypoints, schedule.fine_size);
+    let mut fine = fine;
     let (w, _) = coarse.size();
     let bbox = bounding_box(coarse.mask.iter().map(|&m| m >= 0.5), w)
         .map(|(x0, y0, x1, y1)| (x0 as f32, y0 as f32, x1 as f32, y1 as f32))
         .unwrap_or((0.0, 0.0, w as f32, w as f32));
-    let mut start = BodyParams::zeros(model);
-    if let Some(f) = family.and_then(|f| model.family(f)) {
-        let n = f.mean.len().min(start.betas.len());
-        start.betas[..n].copy_from_slice(&f.mean[..n]);
-    }
+    let family = start.family;
+    let shape_rate = |r: f32| if start.shape { r } else { 0.0 };
 
-    let mut best: Option<(HypothesisScore, BodyParams)> = None;
+    let mut ranked: Vec<(HypothesisScore, BodyParams)> = Vec::new();
     let mut scores = Vec::new();
-    for pose_name in &schedule.poses {
-        let Some(pose) = smalpets_rig::motion::start_pose(model, pose_name) else {
-            continue;
-        };
+    for (pose_name, pose) in &start.poses {
         let posed = BodyParams {
-            pose,
-            ..start.clone()
+            pose: pose.clone(),
+            global_orient: [0.0; 3],
+            transl: [0.0; 3],
+            ..start.body.clone()
         };
         let rest = Lbs::new().forward(model, &posed)?.verts.clone();
         for &heading in &schedule.headings_deg {
@@ -485,7 +612,7 @@ pub fn fit_body(
             let rates = Rates {
                 orient: 0.02,
                 transl: 0.008 * depth,
-                betas: 0.05,
+                betas: shape_rate(0.05),
                 pose: 0.0,
                 offsets: 0.0,
             };
@@ -496,28 +623,48 @@ pub fn fit_body(
                 iou: f.iou(&coarse)?,
             };
             scores.push(score.clone());
-            if best.as_ref().is_none_or(|b| score.iou > b.0.iou) {
-                best = Some((score, f.params));
-            }
+            ranked.push((score, f.params));
         }
     }
-    let (winner, params) = best.ok_or(PhotoError::NoHypothesis)?;
+    ranked.sort_by(|a, b| b.0.iou.total_cmp(&a.0.iou));
+    if let Some((avatar, colours)) = start.avatar {
+        // A pose fit to an avatar's picture: the best few starts search their parts, and
+        // the best after that, by outline and colour, wins.
+        if let Some((_, params)) = ranked.first() {
+            fine.rim = splats::rim_px(model, avatar, params, &fine.camera)?;
+        }
+        let (fw, fh) = (fine.camera.width(), fine.camera.height());
+        let boxed = image::imageops::crop_imm(colours, x0, y0, bw, bh).to_image();
+        let small = &image::imageops::resize(&boxed, fw, fh, image::imageops::FilterType::Triangle);
+        ranked.truncate(PART_SEARCHES);
+        for (score, params) in &mut ranked {
+            parts::search_parts(model, params, &fine.camera, &fine.mask, fine.rim)?;
+            let depth = params.transl[2].abs().max(1e-3);
+            let mut f = Fitter::new(model, params.clone(), family)?;
+            f.run(&fine, RANK_ITERS, (1.0, 0.5), fine_rates(depth, 0.0))?;
+            let iou = f.iou(&fine)?;
+            let colour =
+                splats::colour_error(model, avatar, &f.params, &fine.camera, small, &fine.mask)?;
+            score.iou = iou - W_COLOUR * colour;
+            *params = f.params;
+        }
+        ranked.sort_by(|a, b| b.0.iou.total_cmp(&a.0.iou));
+    }
+    let (winner, params) = ranked.into_iter().next().ok_or(PhotoError::NoHypothesis)?;
     let depth = params.transl[2].abs().max(1e-3);
     let mut f = Fitter::new(model, params, family)?;
-    let fine_rates = Rates {
-        orient: 0.01,
-        transl: 0.004 * depth,
-        betas: 0.04,
-        pose: 0.02,
-        offsets: 0.0,
-    };
-    f.run(&fine, schedule.fine_iters, (1.0, 0.3), fine_rates)?;
+    f.run(
+        &fine,
+        schedule.fine_iters,
+        (1.0, 0.3),
+        fine_rates(depth, shape_rate(0.04)),
+    )?;
     let offset_rates = Rates {
         orient: 0.002,
         transl: 0.001 * depth,
         betas: 0.0,
         pose: 0.005,
-        offsets: 1e-3,
+        offsets: shape_rate(1e-3),
     };
     f.run(&fine, schedule.offset_iters, (0.7, 0.3), offset_rates)?;
     let iou = f.iou(&fine)?;

@@ -29,6 +29,7 @@ pub mod clip;
 pub mod gait;
 pub mod ground;
 mod library;
+pub mod phrase;
 pub mod posture;
 
 use std::path::Path;

@@ -204,6 +204,17 @@ pub fn apply(base: &BodyParams, deltas: &[Quat]) -> BodyParams {
     p
 }
 
+/// Per joint, the rotation that takes `base`'s pose to `to`'s (`R_to = Δ · R_base`): what
+/// [`apply`] puts on top of `base` to give `to`'s pose.
+pub fn deltas(base: &BodyParams, to: &BodyParams) -> Vec<Quat> {
+    let q = |p: &[f32]| Quat::from_scaled_axis(Vec3::from_slice(p));
+    to.pose
+        .chunks_exact(3)
+        .zip(base.pose.chunks_exact(3))
+        .map(|(t, b)| (q(t) * q(b).inverse()).normalize())
+        .collect()
+}
+
 fn unknown_joint(name: &str, joint_names: &[String]) -> RigError {
     RigError::UnknownJoint {
         name: name.to_string(),
@@ -266,6 +277,11 @@ mod tests {
         assert!((p.pose[3 * 16 + 2] - 0.3 - 20f32.to_radians()).abs() < 1e-5);
         // The zero pose leaves the base alone.
         assert_eq!(apply(&base, &PoseSpec::default().resolve(m)), base);
+        // And `deltas` undoes `apply`.
+        let back = apply(&base, &deltas(&base, &p));
+        for (a, b) in back.pose.iter().zip(&p.pose) {
+            assert!((a - b).abs() < 1e-5);
+        }
     }
 
     #[test]

@@ -28,7 +28,7 @@ use super::body_model::SmalArg;
 use super::model::mesh_out::{MeshFormat, write_mesh};
 use super::model::render::write_png;
 
-mod photo;
+pub(crate) mod photo;
 
 /// `turntable.gif`: two seconds circling the avatar, small enough to post or embed.
 const TURNTABLE_SIZE: u32 = 256;

@@ -14,6 +14,7 @@ pub mod models;
 pub mod motions;
 pub mod pose;
 pub mod render;
+pub mod repose;
 pub mod views;
 
 use crate::cli::{Cli, Command};
@@ -31,6 +32,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Motions(a) => motions::run(a),
         Command::Animate(a) => animate::run(a),
         Command::Render(a) => render::run(a),
+        Command::Repose(a) => repose::run(a),
         Command::Models(c) => models::run(c),
         Command::Bench(c) => bench::run(c),
     }

@@ -103,7 +103,7 @@ pub struct Prepared {
     report: Value,
 }
 
-fn read_image(path: &Path, what: &str) -> anyhow::Result<image::DynamicImage> {
+pub(crate) fn read_image(path: &Path, what: &str) -> anyhow::Result<image::DynamicImage> {
     image::ImageReader::open(path)
         .with_context(|| format!("{}: cannot open the {what}", path.display()))?
         .with_guessed_format()
@@ -119,7 +119,7 @@ fn read_image(path: &Path, what: &str) -> anyhow::Result<image::DynamicImage> {
 
 /// A mask image as grey levels: its alpha channel when it has a real one (a cut-out,
 /// as background removers write), else its brightness.
-fn mask_of(img: image::DynamicImage) -> GrayImage {
+pub(crate) fn mask_of(img: image::DynamicImage) -> GrayImage {
     if img.color().has_alpha() {
         let rgba = img.to_rgba8();
         if rgba.pixels().any(|p| p[3] != 255) {
@@ -255,7 +255,7 @@ pub fn prepare(
 
 /// The salient-object network automatic segmentation fuses with its graph cut: the file
 /// given, else the installed default; `None` when there is none.
-fn saliency_net(file: Option<&Path>) -> anyhow::Result<Option<SaliencyNet>> {
+pub(crate) fn saliency_net(file: Option<&Path>) -> anyhow::Result<Option<SaliencyNet>> {
     if let Some(f) = file {
         return Ok(Some(SaliencyNet::from_file(f)?));
     }
