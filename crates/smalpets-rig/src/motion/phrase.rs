@@ -513,6 +513,42 @@ mod tests {
         assert!(degrees(&pose("open the mouth"), "jaw").y > 0.0);
     }
 
+    /// Where a joint ends up on the built-in body posed by `text`, against the rest pose.
+    fn moved(text: &str, joint: &str) -> Vec3 {
+        use smalpets_smal::{BodyParams, Lbs};
+        let m = smalpets_smal::quadruped::builtin();
+        let rest = BodyParams::zeros(m);
+        let posed = crate::pose::apply(&rest, &pose(text).resolve(m));
+        let j = m.joint_index(joint).unwrap();
+        let at = |p: &BodyParams| {
+            let joints = Lbs::new().forward(m, p).unwrap().joints.clone();
+            Vec3::from_slice(&joints[3 * j..3 * j + 3])
+        };
+        at(&posed) - at(&rest)
+    }
+
+    #[test]
+    fn directions_move_the_body_that_way_in_the_smal_frame() {
+        // x forward, y the animal's left, z up.
+        assert!(moved("look left", "Mouth").y > 0.02);
+        assert!(moved("look right", "Mouth").y < -0.02);
+        assert!(moved("look up", "Mouth").z > 0.02);
+        assert!(moved("look down", "Mouth").z < -0.02);
+        assert!(moved("tail up", "Tail7").z > 0.05);
+        assert!(moved("tail down", "Tail7").z < -0.05);
+        assert!(moved("tail left", "Tail7").y > 0.05);
+        let paw = moved("raise the left front leg", "LFoot");
+        assert!(paw.x > 0.05 && paw.z > 0.02, "forward and up: {paw}");
+        assert!(
+            moved("lift the left hind leg", "LFootBack").y > 0.05,
+            "out to the left"
+        );
+        assert!(
+            moved("lift the right hind leg", "RFootBack").y < -0.05,
+            "out to the right"
+        );
+    }
+
     #[test]
     fn unknown_phrases_list_the_closest_in_one_sentence() {
         for text in ["moonwalk", "sitt", "raise the wings", ""] {
