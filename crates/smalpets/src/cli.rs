@@ -52,6 +52,9 @@ pub enum Command {
     /// Repose an avatar to a photo of a pet in the wanted pose, or to a phrase ("sit",
     /// "give a paw", "look left"): writes the pose, a motion to it and a GIF of it.
     Repose(crate::cmd::repose::Args),
+    /// Track a pet video (a folder of frames, or a video through ffmpeg) with an avatar's
+    /// body: a motion any avatar can play, and the frames with the fit over them.
+    Track(crate::cmd::track::Args),
     /// Render an avatar: a still picture or a turntable.
     Render(crate::cmd::render::Args),
     /// List and install the learned models (the salient-object segmenter of `fit --image`).

@@ -823,6 +823,66 @@ fn repose_rejects_bad_inputs_and_leaves_no_folder() {
 }
 
 #[test]
+fn track_rejects_bad_inputs_and_leaves_no_folder() {
+    let c = Case::new();
+    small_avatar(&c, "dog.safetensors", false);
+    let out = c.path("out");
+    c.fails(
+        &[
+            "track",
+            "dog.safetensors",
+            "--frames",
+            "nowhere",
+            "-o",
+            "out",
+        ],
+        &["nowhere", "cannot read the folder"],
+        Some(&out),
+    );
+    std::fs::create_dir(c.path("empty")).unwrap();
+    c.fails(
+        &["track", "dog.safetensors", "--frames", "empty", "-o", "out"],
+        &["empty", "no PNG or JPEG frames"],
+        Some(&out),
+    );
+    let png = |name: &str| {
+        image::RgbaImage::from_pixel(48, 48, image::Rgba([9, 9, 9, 255]))
+            .save(c.path(name))
+            .unwrap()
+    };
+    std::fs::create_dir(c.path("clip")).unwrap();
+    png("clip/frame_0.png");
+    png("clip/frame_1.png");
+    png("clip/mask_0.png");
+    c.fails(
+        &[
+            "track",
+            "dog.safetensors",
+            "--frames",
+            "clip",
+            "--masks",
+            "clip",
+            "-o",
+            "out",
+        ],
+        &["1 masks for 2 frames"],
+        Some(&out),
+    );
+    c.fails(
+        &[
+            "track",
+            "dog.safetensors",
+            "--video",
+            "missing.mp4",
+            "-o",
+            "out",
+        ],
+        &["missing.mp4"],
+        Some(&out),
+    );
+}
+
+#[test]
 fn pose_and_animate_reject_bad_inputs() {
     let c = Case::new();
     small_avatar(&c, "dog.safetensors", false);

@@ -566,21 +566,8 @@ fn search(
     schedule: &FitSchedule,
     start: Start,
 ) -> Result<BodyFit, PhotoError> {
-    // Fit in the animal's box, not the whole photo: a small animal in a wide frame would
-    // be a few pixels at the working resolutions. The box camera keeps the photo's pose,
-    // so the body comes out in the photo's camera space all the same.
-    let bx @ (x0, y0, bw, bh) = animal_box(mask, FIT_BOX_MARGIN);
-    let boxed = cropped(photo, bx, (bw, bh));
-    let boxed_mask = image::imageops::crop_imm(mask, x0, y0, bw, bh).to_image();
-    let boxed_keypoints: Vec<Keypoint> = keypoints
-        .iter()
-        .map(|k| Keypoint {
-            xy: [k.xy[0] - x0 as f32, k.xy[1] - y0 as f32],
-            ..*k
-        })
-        .collect();
-    let coarse = Target::new(&boxed, &boxed_mask, &boxed_keypoints, schedule.coarse_size);
-    let fine = Target::new(&boxed, &boxed_mask, &boxed_keypoints, schedule.fine_size);
+    let (bx, coarse, fine) = boxed_targets(photo, mask, keypoints, schedule);
+    let (x0, y0, bw, bh) = bx;
     let mut fine = fine;
     let (w, _) = coarse.size();
     let bbox = bounding_box(coarse.mask.iter().map(|&m| m >= 0.5), w)
@@ -651,10 +638,84 @@ fn search(
         ranked.sort_by(|a, b| b.0.iou.total_cmp(&a.0.iou));
     }
     let (winner, params) = ranked.into_iter().next().ok_or(PhotoError::NoHypothesis)?;
+    let (params, verts, iou) = refined(model, params, family, &fine, schedule, start.shape)?;
+    Ok(BodyFit {
+        params,
+        verts,
+        heading_deg: winner.heading_deg,
+        start_pose: winner.pose,
+        iou,
+        hypotheses: scores,
+    })
+}
+
+/// Fits the pose of an avatar's body to `mask` seen by `photo` from `from`, the fit of
+/// the frame before (`smalpets track`): no search, only the refinement of [`fit_pose`],
+/// held near `from`'s pose, so that a video's frames follow one another.
+pub fn follow_pose(
+    model: &BodyModel,
+    photo: &Camera,
+    mask: &GrayImage,
+    avatar: &Avatar,
+    from: &BodyParams,
+    schedule: &FitSchedule,
+) -> Result<BodyFit, PhotoError> {
+    let (_, _, mut fine) = boxed_targets(photo, mask, &[], schedule);
+    fine.rim = splats::rim_px(model, avatar, from, &fine.camera)?;
+    let (params, verts, iou) = refined(model, from.clone(), None, &fine, schedule, false)?;
+    Ok(BodyFit {
+        params,
+        verts,
+        heading_deg: 0.0,
+        start_pose: FOLLOWED.into(),
+        iou,
+        hypotheses: Vec::new(),
+    })
+}
+
+/// The start [`follow_pose`] names: the frame before.
+pub const FOLLOWED: &str = "previous frame";
+
+/// The coarse and fine targets of a fit in the animal's box of `mask`, and the box. Fit in
+/// the animal's box, not the whole photo: a small animal in a wide frame would be a few
+/// pixels at the working resolutions. The box camera keeps the photo's pose, so the body
+/// comes out in the photo's camera space all the same.
+fn boxed_targets(
+    photo: &Camera,
+    mask: &GrayImage,
+    keypoints: &[Keypoint],
+    schedule: &FitSchedule,
+) -> ((u32, u32, u32, u32), Target, Target) {
+    let bx @ (x0, y0, bw, bh) = animal_box(mask, FIT_BOX_MARGIN);
+    let boxed = cropped(photo, bx, (bw, bh));
+    let boxed_mask = image::imageops::crop_imm(mask, x0, y0, bw, bh).to_image();
+    let boxed_keypoints: Vec<Keypoint> = keypoints
+        .iter()
+        .map(|k| Keypoint {
+            xy: [k.xy[0] - x0 as f32, k.xy[1] - y0 as f32],
+            ..*k
+        })
+        .collect();
+    let coarse = Target::new(&boxed, &boxed_mask, &boxed_keypoints, schedule.coarse_size);
+    let fine = Target::new(&boxed, &boxed_mask, &boxed_keypoints, schedule.fine_size);
+    (bx, coarse, fine)
+}
+
+/// The refinement of a start on the fine target: θ free, then (with `shape`) per-vertex
+/// offsets closing the last gap; the body, its posed vertices and its IoU there.
+fn refined(
+    model: &BodyModel,
+    params: BodyParams,
+    family: Option<&str>,
+    fine: &Target,
+    schedule: &FitSchedule,
+    shape: bool,
+) -> Result<(BodyParams, Vec<f32>, f32), PhotoError> {
+    let shape_rate = |r: f32| if shape { r } else { 0.0 };
     let depth = params.transl[2].abs().max(1e-3);
     let mut f = Fitter::new(model, params, family)?;
     f.run(
-        &fine,
+        fine,
         schedule.fine_iters,
         (1.0, 0.3),
         fine_rates(depth, shape_rate(0.04)),
@@ -666,15 +727,8 @@ fn search(
         pose: 0.005,
         offsets: shape_rate(1e-3),
     };
-    f.run(&fine, schedule.offset_iters, (0.7, 0.3), offset_rates)?;
-    let iou = f.iou(&fine)?;
+    f.run(fine, schedule.offset_iters, (0.7, 0.3), offset_rates)?;
+    let iou = f.iou(fine)?;
     let verts = f.lbs.forward(model, &f.params)?.verts.clone();
-    Ok(BodyFit {
-        params: f.params,
-        verts,
-        heading_deg: winner.heading_deg,
-        start_pose: winner.pose,
-        iou,
-        hypotheses: scores,
-    })
+    Ok((f.params, verts, iou))
 }

@@ -28,6 +28,11 @@ const ROUNDS: usize = 2;
 struct Part {
     joints: &'static [(&'static str, f32)],
     tries: fn() -> Vec<Vec3>,
+    /// The joints below a leg's top, which its tries also make from the leg held
+    /// straight (all of its joints at rest): a leg the start folded (a sitting avatar's
+    /// haunches) can then reach an outline's straight running leg, which swinging its
+    /// top joint alone never gives.
+    below: &'static [&'static str],
 }
 
 /// IoU a move must add per radian it turns, on top of [`GAIN`]: one outline has many
@@ -88,26 +93,32 @@ const PARTS: [Part; 6] = [
     Part {
         joints: &[("LLeg1", 1.0)],
         tries: front_leg_tries,
+        below: &["LLeg2", "LLeg3", "LFoot"],
     },
     Part {
         joints: &[("RLeg1", 1.0)],
         tries: front_leg_tries,
+        below: &["RLeg2", "RLeg3", "RFoot"],
     },
     Part {
         joints: &[("LLegBack1", 1.0)],
         tries: hind_leg_tries,
+        below: &["LLegBack2", "LLegBack3", "LFootBack"],
     },
     Part {
         joints: &[("RLegBack1", 1.0)],
         tries: hind_leg_tries,
+        below: &["RLegBack2", "RLegBack3", "RFootBack"],
     },
     Part {
         joints: &[("Neck", 0.4), ("Head", 0.6)],
         tries: head_tries,
+        below: &[],
     },
     Part {
         joints: TAIL,
         tries: tail_tries,
+        below: &[],
     },
 ];
 
@@ -142,8 +153,18 @@ pub fn search_parts(
             if joints.is_empty() {
                 continue;
             }
-            let turned = |r: Vec3| {
+            let below: Vec<usize> = part
+                .below
+                .iter()
+                .filter_map(|n| model.joint_index(n))
+                .collect();
+            let turned = |r: Vec3, straight: bool| {
                 let mut p = params.clone();
+                if straight {
+                    for &j in below.iter().chain(joints.iter().map(|(j, _)| j)) {
+                        p.pose[3 * j..3 * j + 3].fill(0.0);
+                    }
+                }
                 for &(j, share) in &joints {
                     let here = Quat::from_scaled_axis(Vec3::from_slice(&p.pose[3 * j..3 * j + 3]));
                     let q = (Quat::from_scaled_axis(r * share) * here).normalize();
@@ -153,11 +174,19 @@ pub fn search_parts(
             };
             let mut found = None;
             let mut best_gain = 0.0;
-            for r in (part.tries)() {
-                if r == Vec3::ZERO {
+            let starts: &[bool] = if below.is_empty() {
+                &[false]
+            } else {
+                &[false, true]
+            };
+            for (r, &straight) in (part.tries)()
+                .into_iter()
+                .flat_map(|r| starts.iter().map(move |s| (r, s)))
+            {
+                if r == Vec3::ZERO && !straight {
                     continue;
                 }
-                let trial = turned(r);
+                let trial = turned(r, straight);
                 let gain = score(&trial)? - best - GAIN - GAIN_PER_RADIAN * r.length();
                 if gain > best_gain {
                     best_gain = gain;

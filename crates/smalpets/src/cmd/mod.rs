@@ -15,6 +15,7 @@ pub mod motions;
 pub mod pose;
 pub mod render;
 pub mod repose;
+pub mod track;
 pub mod views;
 
 use crate::cli::{Cli, Command};
@@ -33,6 +34,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Animate(a) => animate::run(a),
         Command::Render(a) => render::run(a),
         Command::Repose(a) => repose::run(a),
+        Command::Track(a) => track::run(a),
         Command::Models(c) => models::run(c),
         Command::Bench(c) => bench::run(c),
     }

@@ -287,7 +287,7 @@ fn to_photo(
 
 /// The avatar's Gaussians posed by `params` (target camera space), rendered through
 /// `camera`: their silhouette's IoU against `mask`, and the straight-alpha picture.
-fn reposed_at(
+pub(crate) fn reposed_at(
     model: &BodyModel,
     avatar: &Avatar,
     params: &BodyParams,
