@@ -480,7 +480,7 @@ pub fn fit_body(
 /// schedule's postures, so a target close to it is found from it. The mask is the
 /// outline of the avatar's Gaussians, not of its body, and they reach past the body by
 /// a rim (fur, splats' footprints): the body is fitted to the mask eroded by that rim
-/// ([`splats`]), so that the Gaussians, not the body, meet the outline; and the
+/// (`splats.rs`), so that the Gaussians, not the body, meet the outline; and the
 /// starts are told apart by the Gaussians' colours against `colours` (the target
 /// photo, of the mask's size) as well as by the outline.
 pub fn fit_pose(
