@@ -566,9 +566,7 @@ fn search(
     schedule: &FitSchedule,
     start: Start,
 ) -> Result<BodyFit, PhotoError> {
-    let (bx, coarse, fine) = boxed_targets(photo, mask, keypoints, schedule);
-    let (x0, y0, bw, bh) = bx;
-    let mut fine = fine;
+    let ((x0, y0, bw, bh), coarse, mut fine) = boxed_targets(photo, mask, keypoints, schedule);
     let (w, _) = coarse.size();
     let bbox = bounding_box(coarse.mask.iter().map(|&m| m >= 0.5), w)
         .map(|(x0, y0, x1, y1)| (x0 as f32, y0 as f32, x1 as f32, y1 as f32))

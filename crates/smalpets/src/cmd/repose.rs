@@ -28,7 +28,7 @@ use serde_json::{Value, json};
 use smalpets_core::atomic::{StagedDir, write_atomic};
 use smalpets_photo::camera::photo_camera;
 use smalpets_photo::overlay::{fit_overlay, mask_iou};
-use smalpets_photo::segment::{Rect, foreground};
+use smalpets_photo::segment::Rect;
 use smalpets_photo::silhouette_fit::{FitSchedule, fit_pose};
 use smalpets_raster::{Rasterizer, RenderOptions};
 use smalpets_rig::avatar::Avatar;
@@ -41,7 +41,7 @@ use super::animate::output::Sink;
 use super::animate::stage::CameraMode;
 use super::animate::{Frames, check_rate, check_size, open_avatar, plan_cameras, play};
 use super::body_model::SmalArg;
-use super::fit::photo::{mask_of, read_image, saliency_net};
+use super::fit::photo::segmented;
 use super::model::render::write_png;
 
 #[derive(Debug, clap::Args)]
@@ -225,17 +225,13 @@ fn to_photo(
     root: &Path,
 ) -> anyhow::Result<Plan> {
     let t = Instant::now();
-    let photo = read_image(path, "target photo")?.to_rgba8();
-    let given = match &a.mask {
-        Some(m) => Some(mask_of(read_image(m, "mask")?)),
-        None => None,
-    };
-    let net = if given.is_none() {
-        saliency_net(a.seg_model.as_deref())?
-    } else {
-        None
-    };
-    let fg = foreground(&photo, given.as_ref(), a.rect, net.as_ref(), path)?;
+    let (photo, fg) = segmented(
+        path,
+        "target photo",
+        a.mask.as_deref(),
+        a.rect,
+        a.seg_model.as_deref(),
+    )?;
     let segment_s = t.elapsed().as_secs_f64();
     let t = Instant::now();
     let camera = photo_camera(photo.width(), photo.height());

@@ -29,7 +29,7 @@ use smalpets_photo::camera::{animal_box, at_resolution, cropped, photo_camera};
 use smalpets_photo::keypoints::read_keypoints;
 use smalpets_photo::overlay::{fit_overlay, mask_iou, score_view};
 use smalpets_photo::proxy::{Proxy, build_proxy, moved};
-use smalpets_photo::segment::{ForegroundMethod, Rect, foreground};
+use smalpets_photo::segment::{Foreground, ForegroundMethod, Rect, foreground};
 use smalpets_photo::silhouette_fit::{FitSchedule, fit_body};
 use smalpets_raster::{Rasterizer, RenderOptions};
 use smalpets_smal::{BodyModel, BodyParams};
@@ -142,17 +142,13 @@ pub fn prepare(
 ) -> anyhow::Result<Prepared> {
     let path = a.image.as_ref().expect("prepare is called with --image");
     let start = Instant::now();
-    let photo = read_image(path, "photo")?.to_rgba8();
-    let given = match &a.mask {
-        Some(m) => Some(mask_of(read_image(m, "mask")?)),
-        None => None,
-    };
-    let net = if given.is_none() {
-        saliency_net(a.seg_model.as_deref())?
-    } else {
-        None
-    };
-    let fg = foreground(&photo, given.as_ref(), a.rect, net.as_ref(), path)?;
+    let (photo, fg) = segmented(
+        path,
+        "photo",
+        a.mask.as_deref(),
+        a.rect,
+        a.seg_model.as_deref(),
+    )?;
     // Said after the photo passed its checks, so a bad photo still fails in one line.
     if matches!(fg.method, ForegroundMethod::Auto { learned: false, .. }) && !quiet {
         eprintln!("photo: {HOW_TO_INSTALL}");
@@ -251,6 +247,30 @@ pub fn prepare(
         },
         report,
     })
+}
+
+/// The photo at `path` (named `what` in errors) and its foreground: the mask file when
+/// given, else automatic segmentation inside `rect` with the `seg_model` network (or
+/// the installed one).
+pub(crate) fn segmented(
+    path: &Path,
+    what: &str,
+    mask: Option<&Path>,
+    rect: Option<Rect>,
+    seg_model: Option<&Path>,
+) -> anyhow::Result<(RgbaImage, Foreground)> {
+    let photo = read_image(path, what)?.to_rgba8();
+    let given = match mask {
+        Some(m) => Some(mask_of(read_image(m, "mask")?)),
+        None => None,
+    };
+    let net = if given.is_none() {
+        saliency_net(seg_model)?
+    } else {
+        None
+    };
+    let fg = foreground(&photo, given.as_ref(), rect, net.as_ref(), path)?;
+    Ok((photo, fg))
 }
 
 /// The salient-object network automatic segmentation fuses with its graph cut: the file
