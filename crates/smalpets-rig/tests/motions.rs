@@ -21,12 +21,15 @@ fn dog() -> BodyParams {
     p
 }
 
-/// Largest change of any pose value between consecutive frames (radians).
+/// Largest turn of any joint between consecutive frames (radians): the angle between
+/// its rotations, not the change of its axis-angle values, which jump by 2π where a
+/// roll over passes half a turn.
 fn pose_step(a: &BodyParams, b: &BodyParams) -> f32 {
+    let q = |v: &[f32]| glam::Quat::from_scaled_axis(glam::Vec3::from_slice(v));
     a.pose
-        .iter()
-        .zip(&b.pose)
-        .map(|(x, y)| (x - y).abs())
+        .chunks_exact(3)
+        .zip(b.pose.chunks_exact(3))
+        .map(|(x, y)| q(x).angle_between(q(y)))
         .fold(0.0, f32::max)
 }
 
@@ -37,7 +40,7 @@ fn every_library_motion_plays_finite_loops_smoothly_and_passes_the_guard() {
     let avatar = surface_avatar(m, &base, 3000, 7).unwrap();
     let mut driver = Driver::new(m, &avatar).unwrap();
     let lib = library();
-    assert_eq!(lib.len(), 10);
+    assert_eq!(lib.len(), 15);
     let mut guard = Vec::new();
     for mo in &lib {
         assert!(!mo.description().is_empty(), "{}", mo.name());

@@ -17,6 +17,11 @@ pub const LIBRARY: &[(&str, &str)] = &[
     ("wag_tail", include_str!("../../motions/wag_tail.toml")),
     ("head_tilt", include_str!("../../motions/head_tilt.toml")),
     ("jump", include_str!("../../motions/jump.toml")),
+    ("play_bow", include_str!("../../motions/play_bow.toml")),
+    ("dig", include_str!("../../motions/dig.toml")),
+    ("shake_off", include_str!("../../motions/shake_off.toml")),
+    ("stretch", include_str!("../../motions/stretch.toml")),
+    ("roll_over", include_str!("../../motions/roll_over.toml")),
 ];
 
 /// The library, parsed. The files are part of the program, so a bad one is a bug

@@ -81,6 +81,59 @@ const MOTIONS: &[(&str, &[&str])] = &[
     ("trot", &["trot", "trotting"]),
     ("gallop", &["gallop", "galloping", "run", "running"]),
     ("jump", &["jump", "jumping", "hop", "leap"]),
+    (
+        "play_bow",
+        &[
+            "play bow",
+            "bow",
+            "bowing",
+            "take a bow",
+            "let's play",
+            "play",
+            "play_bow",
+        ],
+    ),
+    (
+        "dig",
+        &[
+            "dig",
+            "digging",
+            "dig a hole",
+            "scratch the ground",
+            "paw the ground",
+        ],
+    ),
+    (
+        "shake_off",
+        &[
+            "shake off",
+            "shake it off",
+            "shake off the water",
+            "shake dry",
+            "dry off",
+            "shake_off",
+        ],
+    ),
+    (
+        "stretch",
+        &[
+            "stretch",
+            "stretching",
+            "have a stretch",
+            "downward dog",
+            "yawn",
+        ],
+    ),
+    (
+        "roll_over",
+        &[
+            "roll over",
+            "roll",
+            "rolling over",
+            "roll on the back",
+            "roll_over",
+        ],
+    ),
 ];
 
 /// Phrases for standing up.
@@ -477,6 +530,12 @@ mod tests {
             ("lie down", "lie_down"),
             ("wag the tail", "wag_tail"),
             ("make the dog jump", "jump"),
+            ("Play bow!", "play_bow"),
+            ("dig a hole", "dig"),
+            ("shake off the water", "shake_off"),
+            ("have a stretch", "stretch"),
+            ("roll over", "roll_over"),
+            ("roll on its back", "roll_over"),
         ] {
             assert_eq!(
                 understand(text).unwrap().reading,
@@ -485,6 +544,14 @@ mod tests {
             );
         }
         assert_eq!(understand("stand up").unwrap().reading, Reading::Stand);
+        // Every library motion can be asked for by a phrase.
+        for m in super::super::library() {
+            assert!(
+                MOTIONS.iter().any(|(n, _)| *n == m.name()) || m.name() == "gart_walk",
+                "no phrase names {}",
+                m.name()
+            );
+        }
         for (name, _) in MOTIONS {
             assert!(
                 super::super::named(name).is_some(),

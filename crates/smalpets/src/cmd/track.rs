@@ -326,27 +326,31 @@ fn shrunk(img: &RgbaImage, size: u32) -> RgbaImage {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use smalpets_photo::silhouette_fit::hypotheses::{axis_angle, orientation};
     use smalpets_raster::{Rasterizer, RenderOptions};
     use smalpets_rig::drive::{Driver, surface_avatar};
+    use smalpets_rig::motion::{MotionKind, Posture};
+    use smalpets_smal::{LEGS, Lbs};
 
-    #[test]
-    fn a_rendered_walk_is_tracked_and_its_motion_plays() {
-        let dir = tempfile::tempdir().unwrap();
+    /// The built-in dog as an avatar, saved in `dir`.
+    fn dog(dir: &Path) -> (Avatar, PathBuf) {
         let m = smalpets_smal::quadruped::builtin();
         let av = surface_avatar(m, &BodyParams::zeros(m), 4000, 6).unwrap();
-        let avatar = dir.path().join("dog.safetensors");
-        av.save(&avatar).unwrap();
-        // Four frames of the library walk, side-on, as cut-outs (their alpha is the mask).
-        let walk = smalpets_rig::motion::named("walk").unwrap();
-        let poses = walk.frames_on(m, &av, 8.0, Some(4)).unwrap();
-        let place = smalpets_photo::silhouette_fit::hypotheses::axis_angle(
-            smalpets_photo::silhouette_fit::hypotheses::orientation(0.0),
-        );
-        let frames = dir.path().join("frames");
+        let path = dir.join("dog.safetensors");
+        av.save(&path).unwrap();
+        (av, path)
+    }
+
+    /// `poses` of `av` rendered at `heading` (degrees, 0 = side-on) as cut-outs (their
+    /// alpha is the mask) into `dir/frames`.
+    fn render_frames(dir: &Path, av: &Avatar, poses: &[BodyParams], heading: f32) -> PathBuf {
+        let m = smalpets_smal::quadruped::builtin();
+        let place = axis_angle(orientation(heading));
+        let frames = dir.join("frames");
         std::fs::create_dir(&frames).unwrap();
         let (w, h) = (160, 120);
         let camera = photo_camera(w, h);
-        let mut driver = Driver::new(m, &av).unwrap();
+        let mut driver = Driver::new(m, av).unwrap();
         let mut raster = Rasterizer::default();
         for (i, p) in poses.iter().enumerate() {
             let at = BodyParams {
@@ -367,26 +371,42 @@ mod tests {
             });
             img.save(frames.join(format!("frame_{i:02}.png"))).unwrap();
         }
-        let out = dir.path().join("out");
+        frames
+    }
+
+    fn track(avatar: &Path, frames: PathBuf, out: &Path, fps: f32) -> Vec<f64> {
         run(Args {
-            avatar: avatar.clone(),
+            avatar: avatar.to_path_buf(),
             frames: Some(frames),
             video: None,
             masks: None,
-            output: out.clone(),
-            fps: 8.0,
+            output: out.to_path_buf(),
+            fps,
             size: 64,
             smal: SmalArg::default(),
         })
         .unwrap();
         let report: serde_json::Value =
             serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
-        let ious: Vec<f64> = report["frame_iou"]
+        report["frame_iou"]
             .as_array()
             .unwrap()
             .iter()
             .map(|v| v.as_f64().unwrap())
-            .collect();
+            .collect()
+    }
+
+    #[test]
+    fn a_rendered_walk_is_tracked_and_its_motion_plays() {
+        let dir = tempfile::tempdir().unwrap();
+        let m = smalpets_smal::quadruped::builtin();
+        let (av, avatar) = dog(dir.path());
+        // Four frames of the library walk, side-on.
+        let walk = smalpets_rig::motion::named("walk").unwrap();
+        let poses = walk.frames_on(m, &av, 8.0, Some(4)).unwrap();
+        let frames = render_frames(dir.path(), &av, &poses, 0.0);
+        let out = dir.path().join("out");
+        let ious = track(&avatar, frames, &out, 8.0);
         assert_eq!(ious.len(), 4);
         for (i, iou) in ious.iter().enumerate() {
             assert!(*iou >= 0.85, "frame {i}: IoU {iou:.3}");
@@ -396,5 +416,137 @@ mod tests {
         let motion =
             smalpets_rig::motion::resolve(out.join("motion.toml").to_str().unwrap()).unwrap();
         assert_eq!(motion.frames_on(m, &av, 8.0, None).unwrap().len(), 4);
+    }
+
+    /// Per frame, each leg of [`LEGS`]'s swing: the angle (radians, forward positive)
+    /// of its paw about its hip or shoulder, in the frame of the body's root.
+    fn swings(m: &BodyModel, frames: &[BodyParams]) -> Vec<[f32; 4]> {
+        let mut lbs = Lbs::new();
+        let index = |n: &str| m.joint_index(n).unwrap();
+        frames
+            .iter()
+            .map(|f| {
+                let posed = lbs.forward(m, f).unwrap();
+                let at = |j: usize| Vec3::from_slice(&posed.joints[3 * j..3 * j + 3]);
+                let root = Quat::from_scaled_axis(Vec3::from(f.global_orient))
+                    * Quat::from_scaled_axis(Vec3::from_slice(&f.pose[0..3]));
+                let (fwd, up) = (root * Vec3::X, root * Vec3::Z);
+                let mut out = [0.0; 4];
+                for (o, leg) in out.iter_mut().zip(&LEGS) {
+                    let d = at(index(leg.joints[3])) - at(index(leg.joints[0]));
+                    *o = d.dot(fwd).atan2(-d.dot(up));
+                }
+                out
+            })
+            .collect()
+    }
+
+    /// The period (seconds, searched over 0.6–1.6) that one sinusoid per leg explains
+    /// best, and each leg's phase at it (cycles, as a gait file's phases: when the leg
+    /// swings forward through vertical), relative to the first leg's.
+    fn gait_of(swings: &[[f32; 4]], fps: f32) -> (f32, [f32; 4]) {
+        // Least squares fit of a + b cos + c sin: 3×3 normal equations per leg.
+        let fit = |period: f32, leg: usize| -> (f32, f32, f32) {
+            let w = std::f32::consts::TAU / period;
+            let rows: Vec<([f32; 3], f32)> = swings
+                .iter()
+                .enumerate()
+                .map(|(i, s)| {
+                    let t = i as f32 / fps;
+                    ([1.0, (w * t).cos(), (w * t).sin()], s[leg])
+                })
+                .collect();
+            let mut ata = glam::Mat3::ZERO;
+            let mut atb = Vec3::ZERO;
+            for (r, y) in &rows {
+                let r = Vec3::from(*r);
+                ata += glam::Mat3::from_cols(r * r.x, r * r.y, r * r.z);
+                atb += r * *y;
+            }
+            let x = ata.inverse() * atb;
+            let residual: f32 = rows
+                .iter()
+                .map(|(r, y)| (Vec3::from(*r).dot(x) - y).powi(2))
+                .sum();
+            (residual, x.y, x.z)
+        };
+        let period = (60..=160)
+            .map(|k| k as f32 / 100.0)
+            .min_by(|a, b| {
+                let cost = |p: f32| (0..4).map(|l| fit(p, l).0).sum::<f32>();
+                cost(*a).total_cmp(&cost(*b))
+            })
+            .unwrap();
+        // b cos + c sin = A sin(wt + φ): forward through vertical (rising) at wt = −φ.
+        let phase = |l: usize| {
+            let (_, b, c) = fit(period, l);
+            (-b.atan2(c) / std::f32::consts::TAU).rem_euclid(1.0)
+        };
+        let first = phase(0);
+        let mut out = [0.0; 4];
+        for (l, o) in out.iter_mut().enumerate() {
+            *o = (phase(l) - first).rem_euclid(1.0);
+        }
+        (period, out)
+    }
+
+    /// Distance between two phases on the cycle.
+    fn apart(a: f32, b: f32) -> f32 {
+        let d = (a - b).rem_euclid(1.0);
+        d.min(1.0 - d)
+    }
+
+    #[test]
+    fn a_tracked_walk_recovers_its_gait_period_and_leg_phases() {
+        let dir = tempfile::tempdir().unwrap();
+        let m = smalpets_smal::quadruped::builtin();
+        let (av, avatar) = dog(dir.path());
+        let walk = smalpets_rig::motion::named("walk").unwrap();
+        let MotionKind::Gait(gait) = walk.kind else {
+            panic!("the library walk is a gait")
+        };
+        let keyed = [
+            gait.phase.left_hind,
+            gait.phase.left_front,
+            gait.phase.right_hind,
+            gait.phase.right_front,
+        ];
+        // A cycle and a half, seen three-quarter from above (near and far legs apart).
+        let fps = 12.0;
+        let n = (1.5 * gait.cycle * fps).round() as usize;
+        let poses = walk.frames_on(m, &av, fps, Some(n)).unwrap();
+        let frames = render_frames(dir.path(), &av, &poses, 35.0);
+        let out = dir.path().join("out");
+        let ious = track(&avatar, frames, &out, fps);
+        let tracked =
+            smalpets_rig::motion::resolve(out.join("motion.toml").to_str().unwrap()).unwrap();
+        let tracked = tracked.frames(m, &av.params, &Posture::stand(m), fps);
+        assert_eq!(tracked.len(), n);
+        let (truth_period, truth) = gait_of(&swings(m, &poses), fps);
+        let (period, phases) = gait_of(&swings(m, &tracked), fps);
+        eprintln!(
+            "IoU {ious:.3?}; period {period:.2} s (rendered {truth_period:.2}, keyed {}); phases {phases:.2?} (rendered {truth:.2?}, keyed {keyed:?})",
+            gait.cycle
+        );
+        // The estimator reads the rendered walk as keyed, ...
+        assert!((truth_period - gait.cycle).abs() <= 0.05 * gait.cycle);
+        for l in 0..4 {
+            assert!(apart(truth[l], keyed[l] - keyed[0]) <= 0.08, "leg {l}");
+        }
+        // ... and the track as the rendered walk.
+        assert!(
+            (period - gait.cycle).abs() <= 0.1 * gait.cycle,
+            "tracked period {period:.2} s, keyed {} s",
+            gait.cycle
+        );
+        for l in 0..4 {
+            assert!(
+                apart(phases[l], keyed[l] - keyed[0]) <= 0.1,
+                "{}: tracked phase {:.2}, keyed {:.2}",
+                LEGS[l].joints[0],
+                phases[l],
+                (keyed[l] - keyed[0]).rem_euclid(1.0)
+            );
+        }
     }
 }
