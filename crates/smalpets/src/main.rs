@@ -20,6 +20,11 @@ fn main() -> std::process::ExitCode {
     }
     match cmd::run(cli) {
         Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) if e.is::<cmd::batch::ItemsFailed>() => {
+            // The batch has printed each failure; this is its count, not a bad input.
+            eprintln!("smalpets: {e}");
+            std::process::ExitCode::from(1)
+        }
         Err(e) => {
             // One line: the context chain joined, so the user sees the file and the problem.
             eprintln!("smalpets: error: {e:#}");

@@ -1027,3 +1027,37 @@ fn outputs_in_missing_folders_name_the_output_once() {
         None,
     );
 }
+
+#[test]
+fn batch_rejects_bad_manifests_and_flags_before_any_work() {
+    let c = Case::new();
+    let out = c.path("out");
+    c.fails(
+        &["batch", "missing.csv", "-o", "out"],
+        &["missing.csv", "cannot read the manifest"],
+        Some(&out),
+    );
+    c.write("dup.csv", b"id,input\na,x.glb\na,y.glb\n");
+    c.fails(
+        &["batch", "dup.csv", "-o", "out"],
+        &["dup.csv", "line 3", "the id `a` is used twice"],
+        Some(&out),
+    );
+    c.write("bad.jsonl", b"{\"id\": \"a\", \"input\": 3}\n");
+    c.fails(
+        &["batch", "bad.jsonl", "-o", "out"],
+        &["bad.jsonl", "line 1"],
+        Some(&out),
+    );
+    c.write("ok.csv", b"id,input\na,x.glb\n");
+    c.fails(
+        &["batch", "ok.csv", "-o", "out", "--shard-count", "3"],
+        &["--shard-count 3 needs a shard index"],
+        Some(&out),
+    );
+    c.fails(
+        &["batch", "ok.csv", "-o", "out", "--jobs", "0"],
+        &["--jobs 0"],
+        Some(&out),
+    );
+}

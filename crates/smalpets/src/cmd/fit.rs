@@ -35,6 +35,9 @@ const TURNTABLE_SIZE: u32 = 256;
 const TURNTABLE_FRAMES: usize = 48;
 const TURNTABLE_FPS: f32 = 24.0;
 
+/// Iterations between a fit's checkpoints, unless `--checkpoint-every` says otherwise.
+pub const CHECKPOINT_EVERY: usize = 500;
+
 #[derive(Debug, clap::Args)]
 #[command(group = clap::ArgGroup::new("input").required(true).args(["asset", "views", "image"]))]
 pub struct Args {
@@ -66,7 +69,7 @@ pub struct Args {
     #[arg(short, long)]
     pub output: PathBuf,
     /// Save the fit's state every this-many iterations to OUTPUT.checkpoint (0: never).
-    #[arg(long, default_value_t = 500, value_name = "N")]
+    #[arg(long, default_value_t = CHECKPOINT_EVERY, value_name = "N")]
     pub checkpoint_every: usize,
     /// Continue a killed fit from OUTPUT.checkpoint (same inputs and options).
     #[arg(long)]

@@ -2,6 +2,7 @@
 
 pub mod animate;
 pub mod asset;
+pub mod batch;
 pub mod bench;
 pub mod body_model;
 pub mod caption;
@@ -27,6 +28,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Asset(c) => asset::run(c),
         Command::Views(a) => views::run(a),
         Command::Fit(a) => fit::run(a),
+        Command::Batch(a) => batch::run(a),
         Command::Info(a) => info::run(a),
         Command::Export(a) => export::run(a),
         Command::Pose(a) => pose::run(a),

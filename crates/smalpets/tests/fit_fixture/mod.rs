@@ -1,3 +1,4 @@
+#![allow(dead_code)] // each test binary uses its own part of the fixture
 //! A small fitting problem for the end-to-end fit tests (resume, determinism, memory):
 //! the built-in dog exported by `smalpets model pose`, rendered by `smalpets views` into
 //! 12 views of 64², and a schedule short enough for the test profile. Everything runs
