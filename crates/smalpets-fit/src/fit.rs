@@ -1,6 +1,7 @@
 //! The whole fit: registration, Stage I, Stage II, with held-out evaluation after each
 //! stage and a report of everything that happened.
 
+use std::ops::ControlFlow;
 use std::time::Instant;
 
 use glam::Vec3;
@@ -22,7 +23,8 @@ use crate::register::{Registration, StartPose, register, register_known, silhoue
 use crate::unseen::UnseenReport;
 use crate::{stage1, stage2};
 
-/// A progress event for the caller's display.
+/// A progress event for the caller's display. The callback answers
+/// [`ControlFlow::Break`] to stop the fit ([`crate::FitError::Cancelled`]).
 #[derive(Debug, Clone, Copy)]
 pub struct Progress {
     pub stage: &'static str,
@@ -196,7 +198,7 @@ pub fn fit(
     opts: &FitOptions,
     family: Option<&str>,
     checkpoint: Option<&CheckpointSpec>,
-    progress: &mut dyn FnMut(Progress),
+    progress: &mut dyn FnMut(Progress) -> ControlFlow<()>,
 ) -> Result<FitOutcome, crate::FitError> {
     let start = BodyStart::Search {
         poses: Vec::new(),
@@ -231,7 +233,7 @@ pub fn fit_from(
     family: Option<&str>,
     start: &BodyStart,
     checkpoint: Option<&CheckpointSpec>,
-    progress: &mut dyn FnMut(Progress),
+    progress: &mut dyn FnMut(Progress) -> ControlFlow<()>,
 ) -> Result<FitOutcome, crate::FitError> {
     opts.validate(model.num_joints())?;
     if data.train.is_empty() {
@@ -254,14 +256,14 @@ pub fn fit_from(
             opts.seed,
         )?,
     };
-    progress(Progress {
+    proceed(progress(Progress {
         stage: "register",
         iter: 1,
         total: 1,
         loss: registration.chamfer_refined,
         gaussians: 0,
         heldout_psnr: None,
-    });
+    }))?;
 
     let eval_opts = RenderOptions {
         background: [1.0; 3],
@@ -359,7 +361,7 @@ pub fn fit_from(
                 log.loss,
                 log.rgb,
                 cloud.len(),
-            );
+            )?;
         }
         let g1 = stage1::detach(&mut body, cloud)?;
         let q1 = photo.evaluate(&g1, &data.test_views(), &eval_opts)?;
@@ -370,14 +372,14 @@ pub fn fit_from(
             heldout: q1,
             curve: std::mem::take(&mut curve),
         };
-        progress(Progress {
+        proceed(progress(Progress {
             stage: "stage1",
             iter: opts.stage1_iters,
             total: opts.stage1_iters,
             loss: report.curve.last().map_or(0.0, |c| c.loss),
             gaussians: g1.len(),
             heldout_psnr: Some(q1.psnr),
-        });
+        }))?;
         body.scale_pose_lr(opts.lr.pose_stage2_factor);
         state = StageState::Two {
             cloud: Box::new(stage2::FreeCloud::new(g1.clone(), opts)),
@@ -434,7 +436,7 @@ pub fn fit_from(
             log.loss,
             log.rgb,
             free.g.len(),
-        );
+        )?;
     }
     let mut g2 = free.into_gaussians();
     let stage2_seconds = before + t1.elapsed().as_secs_f32();
@@ -454,14 +456,14 @@ pub fn fit_from(
     hug.held_in = crate::hug::hold_in(&verts, &model.faces, &mut g2, opts.hug.hold);
     let unseen = crate::unseen::recolour_unseen(&mut g2, data, eval_opts.eps2d)?;
     let q2 = photo.evaluate(&g2, &data.test_views(), &eval_opts)?;
-    progress(Progress {
+    proceed(progress(Progress {
         stage: "stage2",
         iter: opts.stage2_iters,
         total: opts.stage2_iters,
         loss: last_loss,
         gaussians: g2.len(),
         heldout_psnr: Some(q2.psnr),
-    });
+    }))?;
     let stage2_report = StageReport {
         iters: opts.stage2_iters,
         seconds: stage2_seconds,
@@ -489,30 +491,38 @@ pub fn fit_from(
 /// Every `CURVE_EVERY` iterations: a loss-curve point and a progress event.
 fn record(
     curve: &mut Vec<CurvePoint>,
-    progress: &mut dyn FnMut(Progress),
+    progress: &mut dyn FnMut(Progress) -> ControlFlow<()>,
     stage: &'static str,
     it: usize,
     total: usize,
     loss: f32,
     rgb: f32,
     gaussians: usize,
-) {
+) -> Result<(), crate::FitError> {
     if !it.is_multiple_of(CURVE_EVERY) {
-        return;
+        return Ok(());
     }
     curve.push(CurvePoint {
         iter: it,
         loss,
         rgb,
     });
-    progress(Progress {
+    proceed(progress(Progress {
         stage,
         iter: it + 1,
         total,
         loss,
         gaussians,
         heldout_psnr: None,
-    });
+    }))
+}
+
+/// [`crate::FitError::Cancelled`] when the callback said stop.
+fn proceed(flow: ControlFlow<()>) -> Result<(), crate::FitError> {
+    match flow {
+        ControlFlow::Continue(()) => Ok(()),
+        ControlFlow::Break(()) => Err(crate::FitError::Cancelled),
+    }
 }
 
 /// Training render options at global iteration `it`: a random background and the SH

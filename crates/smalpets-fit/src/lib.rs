@@ -58,4 +58,7 @@ pub enum FitError {
     },
     #[error(transparent)]
     Write(#[from] smalpets_core::atomic::WriteError),
+    /// The caller's progress callback asked the fit to stop.
+    #[error("the fit was cancelled")]
+    Cancelled,
 }

@@ -46,7 +46,10 @@ fn fast_fit_recovers_a_known_body() {
     let model = quadruped::builtin();
     let (data, verts) = synthetic_dataset(64);
     let opts = FitOptions::preset(Preset::Fast);
-    let out = fit(model, &data, &opts, Some("dog"), None, &mut |_| {}).unwrap();
+    let out = fit(model, &data, &opts, Some("dog"), None, &mut |_| {
+        std::ops::ControlFlow::Continue(())
+    })
+    .unwrap();
     let r = &out.report;
     eprintln!(
         "registration iou {:.3} chamfer {:.4}->{:.4}; stage1 psnr {:.2} ssim {:.3}; stage2 psnr {:.2} ssim {:.3} n={}; final iou {:.3}; {:.1}s + {:.1}s",
@@ -112,8 +115,14 @@ fn the_same_seed_gives_a_bit_identical_fit() {
     let (data, _) = synthetic_dataset(32);
     let mut opts = short_schedule();
     opts.seed = 7;
-    let a = fit(model, &data, &opts, Some("dog"), None, &mut |_| {}).unwrap();
-    let b = fit(model, &data, &opts, Some("dog"), None, &mut |_| {}).unwrap();
+    let a = fit(model, &data, &opts, Some("dog"), None, &mut |_| {
+        std::ops::ControlFlow::Continue(())
+    })
+    .unwrap();
+    let b = fit(model, &data, &opts, Some("dog"), None, &mut |_| {
+        std::ops::ControlFlow::Continue(())
+    })
+    .unwrap();
     assert!(
         a.stage2.len() != a.stage1.len(),
         "the schedule must densify or prune"
@@ -128,7 +137,10 @@ fn the_same_seed_gives_a_bit_identical_fit() {
     );
     assert_eq!(a.verts, b.verts);
     opts.seed = 8;
-    let c = fit(model, &data, &opts, Some("dog"), None, &mut |_| {}).unwrap();
+    let c = fit(model, &data, &opts, Some("dog"), None, &mut |_| {
+        std::ops::ControlFlow::Continue(())
+    })
+    .unwrap();
     assert_ne!(a.stage2, c.stage2, "the seed must matter");
 }
 
@@ -151,6 +163,7 @@ fn resuming_from_a_checkpoint_gives_the_uninterrupted_result() {
         if p.stage == "stage1" && p.iter == 11 {
             std::fs::copy(&spec.path, &early).unwrap();
         }
+        std::ops::ControlFlow::Continue(())
     })
     .unwrap();
     assert!(early.exists(), "a Stage I checkpoint was taken");
@@ -160,7 +173,10 @@ fn resuming_from_a_checkpoint_gives_the_uninterrupted_result() {
             every: 0,
             resume: true,
         };
-        fit(model, &data, &opts, None, Some(&spec), &mut |_| {}).unwrap()
+        fit(model, &data, &opts, None, Some(&spec), &mut |_| {
+            std::ops::ControlFlow::Continue(())
+        })
+        .unwrap()
     };
     for path in [&spec.path, &early] {
         let r = resume(path);
@@ -175,9 +191,11 @@ fn resuming_from_a_checkpoint_gives_the_uninterrupted_result() {
         every: 0,
         resume: true,
     };
-    let e = fit(model, &data, &opts, None, Some(&spec), &mut |_| {})
-        .err()
-        .expect("options differ");
+    let e = fit(model, &data, &opts, None, Some(&spec), &mut |_| {
+        std::ops::ControlFlow::Continue(())
+    })
+    .err()
+    .expect("options differ");
     assert!(
         e.to_string().contains("stage1.ckpt") && e.to_string().contains("other fit options"),
         "{e}"

@@ -5,25 +5,19 @@
 //! Every frame's body is posed first (LBS is cheap) so the camera can frame the whole
 //! motion; then each frame's Gaussians are skinned and rendered.
 
-pub mod output;
-pub mod stage;
-
 use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 
 use anyhow::bail;
-use glam::Vec3;
-use indicatif::{ProgressBar, ProgressStyle};
-use smalpets_core::camera::Camera;
 use smalpets_rig::avatar::Avatar;
 use smalpets_rig::drive::Driver;
-use smalpets_rig::motion;
-use smalpets_rig::sequence::MeshSequence;
-use smalpets_smal::{BodyModel, BodyParams, Lbs};
+use smalpets_smal::BodyModel;
 
 use super::body_model::SmalArg;
-use output::Sink;
-use stage::{CameraMode, Painter};
+use super::progress::Display;
+use smalpets_pipeline::playback::{load_frames, plan_cameras, play};
+use smalpets_pipeline::sink::Sink;
+use smalpets_pipeline::stage::CameraMode;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -74,113 +68,6 @@ pub fn check_size(size: u32) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// What drives the frames.
-pub enum Frames {
-    /// Body parameters, posed through LBS.
-    Params(Vec<BodyParams>),
-    /// Body meshes given directly.
-    Meshes(Vec<Vec<f32>>),
-}
-
-impl Frames {
-    fn len(&self) -> usize {
-        match self {
-            Frames::Params(p) => p.len(),
-            Frames::Meshes(m) => m.len(),
-        }
-    }
-}
-
-/// The frames `spec` describes for `avatar`: `n` of them, or one play by default.
-pub fn load_frames(
-    spec: &str,
-    model: &BodyModel,
-    avatar: &Avatar,
-    fps: f32,
-    n: Option<usize>,
-) -> anyhow::Result<Frames> {
-    let path = Path::new(spec);
-    if path.is_dir() && motion::named(spec).is_none() {
-        let seq = MeshSequence::read_dir(path, avatar.rest_verts.len() / 3, &avatar.faces)?;
-        let count = n.unwrap_or(seq.frames.len());
-        let frames = (0..count)
-            .map(|i| seq.frames[i % seq.frames.len()].clone())
-            .collect();
-        return Ok(Frames::Meshes(frames));
-    }
-    let m = motion::resolve(spec)?;
-    let count = n.unwrap_or_else(|| {
-        let one = m.frame_count(fps);
-        if m.looping() {
-            one * (2.0 * fps / one as f32).ceil().max(1.0) as usize
-        } else {
-            one
-        }
-    });
-    Ok(Frames::Params(m.frames_on(
-        model,
-        avatar,
-        fps,
-        Some(count),
-    )?))
-}
-
-/// Cameras for `frames`, planned from every frame's body, in the scene of `avatar`.
-pub fn plan_cameras(
-    mode: CameraMode,
-    size: u32,
-    model: &BodyModel,
-    avatar: &Avatar,
-    frames: &Frames,
-) -> anyhow::Result<Vec<Camera>> {
-    let mut lbs = Lbs::new();
-    let mut bodies = Vec::with_capacity(frames.len());
-    let mut roots = Vec::with_capacity(frames.len());
-    match frames {
-        Frames::Params(ps) => {
-            for p in ps {
-                let posed = lbs.forward(model, p)?;
-                bodies.push(stage::subsample(&posed.verts, 3));
-                roots.push(Vec3::from_slice(&posed.joints[0..3]));
-            }
-        }
-        Frames::Meshes(ms) => {
-            for m in ms {
-                let b = stage::subsample(m, 3);
-                roots.push(b.iter().sum::<Vec3>() / b.len().max(1) as f32);
-                bodies.push(b);
-            }
-        }
-    }
-    Ok(stage::plan(mode, size, model, avatar, &bodies, &roots))
-}
-
-/// Skins and renders every frame into `sink`, with a progress bar on a terminal.
-pub fn play(
-    driver: &mut Driver<'_>,
-    frames: &Frames,
-    cams: &[Camera],
-    sink: &mut Sink,
-) -> anyhow::Result<()> {
-    let bar = ProgressBar::new(frames.len() as u64).with_style(
-        ProgressStyle::with_template("{prefix:>8} [{bar:30}] {pos}/{len} frames (ETA {eta})")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
-    bar.set_prefix("render");
-    let mut painter = Painter::of(driver.avatar());
-    for (i, cam) in cams.iter().enumerate() {
-        let g = match frames {
-            Frames::Params(ps) => driver.pose(&ps[i])?,
-            Frames::Meshes(ms) => driver.mesh(&ms[i])?,
-        };
-        sink.push(painter.paint(g, cam)?)?;
-        bar.inc(1);
-    }
-    bar.finish_and_clear();
-    Ok(())
-}
-
 /// Checks a frame rate and frame count.
 pub fn check_rate(fps: f32, frames: Option<usize>) -> anyhow::Result<()> {
     if !(fps.is_finite() && (1.0..=120.0).contains(&fps)) {
@@ -203,7 +90,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let cams = plan_cameras(a.camera, a.size, &model, &avatar, &frames)?;
     let mut sink = Sink::open(&a.output)?;
     let start = std::time::Instant::now();
-    play(&mut driver, &frames, &cams, &mut sink)?;
+    let show = Display::new(false, false);
+    play(&mut driver, &frames, &cams, &mut sink, &|e| show.event(e))?;
+    show.finish();
     let out = sink.finish(a.fps)?;
     println!(
         "wrote {} ({} frames, {}×{} px, {} fps, {:.1} s)",
@@ -221,6 +110,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 mod tests {
     use super::*;
     use smalpets_rig::drive::surface_avatar;
+    use smalpets_smal::BodyParams;
 
     fn avatar_file(dir: &Path) -> PathBuf {
         let m = smalpets_smal::quadruped::builtin();

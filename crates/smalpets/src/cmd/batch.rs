@@ -22,6 +22,11 @@ use serde_json::json;
 use smalpets_core::atomic::{StagedDir, write_atomic};
 
 use manifest::{Input, Item};
+use smalpets_pipeline::events::{self, Cancel};
+use smalpets_pipeline::photo::PhotoInput;
+use smalpets_pipeline::{CHECKPOINT_EVERY, FitInput, FitRequest, checkpoint_path, fit_avatar};
+
+use super::body_model::SmalArg;
 pub use shard::Shard;
 
 #[derive(Debug, clap::Args)]
@@ -245,7 +250,7 @@ fn fit_item(item: &Item, out: &Path) -> Outcome {
                 )
             })?;
         }
-        let checkpoint = super::fit::checkpoint_path(&dest);
+        let checkpoint = checkpoint_path(&dest);
         let resume = checkpoint.is_file();
         let first = run_fit(item, &dest, resume);
         match first {
@@ -299,45 +304,43 @@ fn fit_item(item: &Item, out: &Path) -> Outcome {
     }
 }
 
-/// `smalpets fit` of `item` into `dest`, quiet; a panic becomes an error.
+/// The pipeline's fit of `item` into `dest`; a panic becomes an error.
 fn run_fit(item: &Item, dest: &Path, resume: bool) -> anyhow::Result<()> {
-    let (asset, views, image) = match &item.input {
-        Input::Asset(p) => (Some(p.clone()), None, None),
-        Input::Views(p) => (None, Some(p.clone()), None),
-        Input::Photo(p) => (None, None, Some(p.clone())),
-    };
-    let args = super::fit::Args {
-        asset,
-        views,
-        photo: super::fit::photo::PhotoArgs {
-            image,
+    let input = match &item.input {
+        Input::Asset(p) => FitInput::Asset(p.clone()),
+        Input::Views(p) => FitInput::Views(p.clone()),
+        Input::Photo(p) => FitInput::Photo(PhotoInput {
+            image: p.clone(),
             mask: item.mask.clone(),
             rect: item.rect,
             ..Default::default()
-        },
-        smal: Default::default(),
-        family: item.family.clone().unwrap_or_else(|| "dog".into()),
-        preset: item.preset.unwrap_or(super::fit::PresetArg::Default),
-        options: item.options.clone(),
-        seed: item.seed.unwrap_or(0),
-        output: dest.to_path_buf(),
-        checkpoint_every: super::fit::CHECKPOINT_EVERY,
-        resume,
-        quiet: true,
-        json: false,
+        }),
     };
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| super::fit::run(args))).unwrap_or_else(
-        |panic| {
-            let what = panic
-                .downcast_ref::<String>()
-                .map(String::as_str)
-                .or_else(|| panic.downcast_ref::<&str>().copied())
-                .unwrap_or("unknown");
-            Err(anyhow::anyhow!(
-                "internal error (a bug; please report it): {what}"
-            ))
-        },
-    )
+    let preset = item.preset.unwrap_or(super::fit::PresetArg::Default);
+    let request = FitRequest {
+        input,
+        family: item.family.clone().unwrap_or_else(|| "dog".into()),
+        options: super::fit::resolve_options(preset.into(), item.seed.unwrap_or(0), &item.options)?,
+        output: dest.to_path_buf(),
+        checkpoint_every: CHECKPOINT_EVERY,
+        resume,
+        model_source: SmalArg::default().describe(),
+    };
+    let model = SmalArg::default().load()?;
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        fit_avatar(&model, &request, &events::ignore, &Cancel::new())
+    }))
+    .unwrap_or_else(|panic| {
+        let what = panic
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| panic.downcast_ref::<&str>().copied())
+            .unwrap_or("unknown");
+        Err(anyhow::anyhow!(
+            "internal error (a bug; please report it): {what}"
+        ))
+    })
+    .map(|_| ())
 }
 
 /// One line per finished item: JSON, or above the progress bar.

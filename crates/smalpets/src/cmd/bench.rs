@@ -63,14 +63,3 @@ fn cpu_ms() -> f64 {
         .sum::<f64>()
         * 1e-6
 }
-
-/// Peak resident set size of this process in MB (Linux `VmHWM`; 0 elsewhere).
-pub(super) fn peak_rss_mb() -> f64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
-            line.split_whitespace().nth(1)?.parse::<f64>().ok()
-        })
-        .map_or(0.0, |kb| kb / 1024.0)
-}

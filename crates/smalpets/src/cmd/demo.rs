@@ -16,7 +16,8 @@ use anyhow::Context;
 use image::RgbaImage;
 use smalpets_smal::{BodyModel, Lbs, quadruped};
 
-use super::model::{pose_params, render};
+use super::model::pose_params;
+use smalpets_pipeline::picture as render;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -87,7 +88,7 @@ pub fn write_demo_dog(dir: &Path) -> anyhow::Result<PathBuf> {
     let params = pose_params(model, Some("dog"), &[], &[])?;
     let verts = Lbs::new().forward(model, &params)?.verts.clone();
     let glb = dir.join("demo-dog.glb");
-    super::model::mesh_out::write_coloured_glb(&glb, &verts, &model.faces, &coat(&verts))?;
+    smalpets_pipeline::mesh_out::write_coloured_glb(&glb, &verts, &model.faces, &coat(&verts))?;
     Ok(glb)
 }
 
@@ -124,7 +125,7 @@ pub fn walk_gif(dir: &Path) -> anyhow::Result<()> {
         motion: "walk".into(),
         frames: None,
         fps: 24.0,
-        camera: super::animate::stage::CameraMode::Auto,
+        camera: smalpets_pipeline::stage::CameraMode::Auto,
         size: 192,
         output: dir.join("walk.gif"),
         smal: Default::default(),

@@ -1,42 +1,20 @@
-//! `smalpets fit`: an asset (or a views folder) in, an animatable avatar out.
-//!
-//! Output folder (staged under a temporary name, renamed when complete):
-//! `avatar.safetensors` (Gaussians + face skinning + fitted body), `report.json`
-//! (registration, per-stage held-out PSNR/SSIM, curves, times, options), `preview.png`
-//! (ground truth | Stage I | Stage II on held-out views), `body_fit.png` (the fitted
-//! body over held-out views, each mask's outline in red), `body.glb` (the fitted SMAL
-//! mesh) and, for `--asset`, the rendered `views/` dataset.
+//! `smalpets fit`: an asset, a views folder or a photo in, an animatable avatar out.
+//! The flags become a `smalpets_pipeline::FitRequest`; the pipeline runs it
+//! (`smalpets_pipeline::fit_avatar`, whose documentation lists the output folder) and
+//! this module draws its events.
 
 use std::path::PathBuf;
 
-use anyhow::{Context, bail};
-use image::RgbaImage;
-use indicatif::{ProgressBar, ProgressStyle};
-use serde_json::{Value, json};
-use smalpets_core::atomic::StagedDir;
-use smalpets_fit::data::TrainData;
-use smalpets_fit::fit::{BodyStart, CheckpointSpec, FitOutcome, Progress, fit_from};
+use anyhow::Context;
+use serde_json::Value;
 use smalpets_fit::options::{FitOptions, Preset};
-use smalpets_fit::register::StartPose;
-use smalpets_raster::{Rasterizer, RenderOptions};
-use smalpets_rig::avatar::{Avatar, ModelId};
-use smalpets_rig::motion::{POSTURES, posture, start_pose};
-use smalpets_rig::skinning::FaceSkinning;
-use smalpets_splat::Gaussians;
+use smalpets_photo::segment::Rect;
+use smalpets_pipeline::events::Cancel;
+use smalpets_pipeline::photo::PhotoInput;
+use smalpets_pipeline::{CHECKPOINT_EVERY, FitInput, FitRequest, fit_avatar};
 
 use super::body_model::SmalArg;
-use super::model::mesh_out::{MeshFormat, write_mesh};
-use super::model::render::write_png;
-
-pub(crate) mod photo;
-
-/// `turntable.gif`: two seconds circling the avatar, small enough to post or embed.
-const TURNTABLE_SIZE: u32 = 256;
-const TURNTABLE_FRAMES: usize = 48;
-const TURNTABLE_FPS: f32 = 24.0;
-
-/// Iterations between a fit's checkpoints, unless `--checkpoint-every` says otherwise.
-pub const CHECKPOINT_EVERY: usize = 500;
+use super::progress::Display;
 
 #[derive(Debug, clap::Args)]
 #[command(group = clap::ArgGroup::new("input").required(true).args(["asset", "views", "image"]))]
@@ -49,7 +27,7 @@ pub struct Args {
     #[arg(long)]
     pub views: Option<PathBuf>,
     #[command(flatten)]
-    pub photo: photo::PhotoArgs,
+    pub photo: PhotoArgs,
     #[command(flatten)]
     pub smal: SmalArg,
     /// Shape family: its prior guides registration and the fit (cat, dog, horse, ...).
@@ -126,445 +104,66 @@ pub fn resolve_options(
         .map_err(|e| anyhow::anyhow!("--option values do not fit the options: {e}"))
 }
 
+/// The photo input of `smalpets fit`.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct PhotoArgs {
+    /// A photo of one animal (PNG with alpha, or any photo with --mask, or a photo for
+    /// automatic segmentation): a textured body proxy is made from it first.
+    #[arg(long)]
+    pub image: Option<PathBuf>,
+    /// The animal's mask for --image, of the photo's size: grey (≥ 128 = animal), or a
+    /// cut-out whose alpha is the mask.
+    #[arg(long, requires = "image")]
+    pub mask: Option<PathBuf>,
+    /// A rectangle x,y,w,h (pixels) around the animal, seeding automatic segmentation.
+    #[arg(long, requires = "image", value_parser = parse_rect)]
+    pub rect: Option<Rect>,
+    /// 2D keypoints for --image (StanfordExtra / SMALify JSON), extra terms of the body fit.
+    #[arg(long, requires = "image")]
+    pub keypoints: Option<PathBuf>,
+    /// The salient-object model for automatic segmentation (an ONNX file of a model
+    /// `smalpets models list` names); default: the installed u2netp, else the
+    /// weight-free graph cut alone.
+    #[arg(long, requires = "image", value_name = "FILE")]
+    pub seg_model: Option<PathBuf>,
+    /// Re-pose the body fitted to --image to the neutral standing pose before texturing
+    /// and training (animations then start from a clean rest pose).
+    #[arg(long, requires = "image")]
+    pub canonical: bool,
+}
+
+pub fn parse_rect(s: &str) -> Result<Rect, String> {
+    s.parse()
+        .map_err(|e: smalpets_photo::PhotoError| e.to_string())
+}
+
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let opts = resolve_options(a.preset.into(), a.seed, &a.options)?;
+    let options = resolve_options(a.preset.into(), a.seed, &a.options)?;
     let model = a.smal.load()?;
-    opts.validate(model.num_joints())?;
-    if model.family(&a.family).is_none() && !model.families.is_empty() {
-        let known: Vec<&str> = model.families.iter().map(|f| f.name.as_str()).collect();
-        bail!(
-            "--family {}: the body model has no such family (it has {})",
-            a.family,
-            known.join(", ")
-        );
-    }
-    let staged = StagedDir::new(&a.output)?;
-    let root = staged.path().to_path_buf();
-
-    let photo = match &a.photo.image {
-        Some(_) => Some(photo::prepare(
-            &a.photo,
-            &model,
-            &a.family,
-            opts.preset,
-            &root,
-            a.quiet,
-        )?),
-        None => None,
+    let input = match (a.asset, a.views, a.photo.image) {
+        (Some(p), _, _) => FitInput::Asset(p),
+        (None, Some(v), _) => FitInput::Views(v),
+        (None, None, Some(image)) => FitInput::Photo(PhotoInput {
+            image,
+            mask: a.photo.mask,
+            rect: a.photo.rect,
+            keypoints: a.photo.keypoints,
+            seg_model: a.photo.seg_model,
+            canonical: a.photo.canonical,
+        }),
+        (None, None, None) => unreachable!("clap requires --asset, --views or --image"),
     };
-    let asset = photo
-        .as_ref()
-        .map(|p| p.proxy_path.clone())
-        .or_else(|| a.asset.clone());
-    let views_dir = match (&asset, &a.views) {
-        (Some(asset), _) => {
-            let dir = root.join("views");
-            let mut views =
-                super::views::Args::for_fit(asset, &dir, opts.views_oversample * opts.image_size);
-            views.quiet = a.quiet;
-            if photo.is_some() {
-                // The proxy is written in the body model's frame: no guessing needed.
-                (views.up, views.forward) = (Some(photo::PROXY_UP), Some(photo::PROXY_FORWARD));
-            }
-            super::views::run(views)?;
-            dir
-        }
-        (None, Some(v)) => v.clone(),
-        (None, None) => unreachable!("clap requires --asset, --views or --image"),
-    };
-    let mut ds = smalpets_views::read_dataset(&views_dir)?;
-    // The photo with the normalisation of its proxy's dataset: what maps the photo's
-    // camera and body into the dataset's frame.
-    let photo_in_dataset = photo.as_ref().zip(ds.normalized_from_asset);
-    if let Some((p, m)) = photo_in_dataset {
-        let (camera, image) = p.input_view(m);
-        ds.cameras.push(camera);
-        ds.images.push(image);
-        let i = ds.cameras.len() - 1;
-        ds.train
-            .extend(std::iter::repeat_n(i, photo::PHOTO_VIEW_WEIGHT));
-    }
-    let data = TrainData::new(
-        &ds.cameras,
-        &ds.images,
-        ds.train.clone(),
-        ds.test.clone(),
-        opts.image_size,
-    );
-    if data.views.iter().all(|v| v.alpha.iter().all(|&x| x < 0.5)) {
-        bail!(
-            "{}: no view shows any foreground (every mask is empty), so there is no animal to fit",
-            views_dir.display()
-        );
-    }
-
-    let checkpoint = CheckpointSpec {
-        path: checkpoint_path(&a.output),
-        every: a.checkpoint_every,
+    let request = FitRequest {
+        input,
+        family: a.family,
+        options,
+        output: a.output,
+        checkpoint_every: a.checkpoint_every,
         resume: a.resume,
+        model_source: a.smal.describe(),
     };
-    // Said once the checkpoint has been read (at the first progress event), so a bad
-    // checkpoint gives the error alone.
-    let mut announce = a.resume && !a.quiet && checkpoint.path.exists();
-    // A photo's proxy is the body fitted to the photo: the fit keeps that body. Other
-    // assets are registered from standing, mid-stride, sitting and lying starts.
-    let start = match photo_in_dataset {
-        Some((p, m)) => BodyStart::Known(p.initial_body(m)),
-        None => BodyStart::Search {
-            poses: POSTURES
-                .iter()
-                .filter_map(|&name| {
-                    let pose = start_pose(&model, name)?;
-                    Some(StartPose {
-                        name: name.into(),
-                        pose,
-                    })
-                })
-                .collect(),
-            up: Some(ds.up().to_array()),
-        },
-    };
-    let mut show = Display::new(a.quiet, a.json);
-    let out = fit_from(
-        &model,
-        &data,
-        &opts,
-        Some(&a.family),
-        &start,
-        Some(&checkpoint),
-        &mut |p| {
-            if std::mem::take(&mut announce) {
-                eprintln!("resuming from {}", checkpoint.path.display());
-            }
-            show.event(p)
-        },
-    )?;
+    let show = Display::new(a.quiet, a.json);
+    let done = fit_avatar(&model, &request, &|e| show.event(e), &Cancel::new());
     show.finish();
-    // What the registered body is doing, read off its geometry as the avatar's posture
-    // is (the fit crate knows no postures and names the start nearest by joint angle).
-    let mut reg = out.report.registration.clone();
-    if let Some(p) = posture::classify(&model, &reg.params, ds.up()) {
-        reg.pose = p.to_string();
-    }
-    let reg = &reg;
-    if !a.quiet {
-        eprintln!(
-            "registration: orientation {:?} from the {} pose, found {}, silhouette IoU {:.3}{}",
-            reg.orientation,
-            reg.start_pose,
-            reg.pose,
-            reg.iou,
-            if reg.poor_fit {
-                " — POOR FIT: is this a quadruped? check preview.png"
-            } else {
-                ""
-            }
-        );
-    }
-
-    let hug = &out.report.hug;
-    if !a.quiet && hug.iters > 0 {
-        eprintln!(
-            "body drawn onto the Gaussians: {:.1}% of them farther than 0.02 body lengths, {:.1}% before",
-            100.0 * hug.beyond_002_after,
-            100.0 * hug.beyond_002_before,
-        );
-    }
-    let skinning = FaceSkinning::bake(&out.verts, &model.faces, &out.stage2, opts.skinning_k);
-    let binding = smalpets_rig::quality::binding_report(
-        &skinning,
-        &model,
-        &out.verts,
-        &out.stage2,
-        opts.densify.max_body_distance,
-    );
-    let input = a
-        .photo
-        .image
-        .as_ref()
-        .or(a.asset.as_ref())
-        .or(a.views.as_ref())
-        .expect("one input")
-        .display()
-        .to_string();
-    let mut report = json!({
-        "input": input,
-        "model": { "name": model.name, "hash": ModelId::of(&model).hash, "source": a.smal.describe() },
-        "family": a.family,
-        "registration": reg,
-        "stages": {
-            "stage1": out.report.stage1,
-            "stage2": out.report.stage2,
-        },
-        "final_body_iou": out.report.final_body_iou,
-        "hug": out.report.hug,
-        "unseen": out.report.unseen,
-        "binding": binding,
-        "options": opts,
-    });
-    // What the fitted body is doing, read off its geometry (a body started lying can
-    // end walking); the start pose where the model lacks the leg joints to tell.
-    let up = ds.up();
-    let posture = match posture::classify(&model, &out.params, up) {
-        Some(p) => p.to_string(),
-        None => match &photo {
-            Some(p) => p.posture.clone(),
-            None if POSTURES.contains(&reg.pose.as_str()) => reg.pose.clone(),
-            None => "stand".into(),
-        },
-    };
-    report["posture"] = json!({
-        "name": posture,
-        "stance": posture::stance(&model, &out.params, up),
-    });
-    let avatar = Avatar {
-        model: ModelId::of(&model),
-        params: out.params.clone(),
-        rest_verts: out.verts.clone(),
-        faces: model.faces.clone(),
-        gaussians: out.stage2.clone(),
-        skinning,
-        up: up.to_array(),
-        train_pixel: data.pixel_size_at(glam::Vec3::from(out.stage2.centroid())),
-        posture: posture.clone(),
-        provenance: json!({ "input": input, "preset": opts.preset, "seed": opts.seed }).to_string(),
-    };
-    avatar.save(&root.join("avatar.safetensors"))?;
-    // The fit's memory high-water mark (training is over; the preview adds little).
-    report["peak_rss_mb"] = json!(super::bench::peak_rss_mb());
-    if let Some(p) = photo {
-        report["photo"] = photo::finish(
-            p,
-            ds.normalized_from_asset,
-            &out.stage2,
-            opts.image_size,
-            &root,
-        )?;
-    }
-    // The guard is part of the fit: an avatar whose motions tear is not a finished one.
-    let check = smalpets_rig::quality::check_library(&model, &avatar)?;
-    let failing = smalpets_rig::quality::failing(&check);
-    report["animation_check"] = smalpets_rig::quality::check_report(&check);
-    let poor_fit = reg.poor_fit || !failing.is_empty();
-    report["poor_fit"] = json!(poor_fit);
-    if !failing.is_empty() && !a.quiet {
-        eprintln!(
-            "warning: POOR FIT: motions {} exceed the animation bounds (see report.json \"animation_check\" and body_fit.png)",
-            failing.join(", ")
-        );
-    }
-    let text = serde_json::to_string_pretty(&report).expect("report serialises");
-    smalpets_core::atomic::write_atomic(root.join("report.json"), text.as_bytes())?;
-    write_png(&root.join("preview.png"), &preview(&data, &out)?)?;
-    write_png(
-        &root.join("body_fit.png"),
-        &body_sheet(&data, &out.verts, &model.faces),
-    )?;
-    super::render::write_turntable(
-        &mut smalpets_rig::drive::Driver::new(&model, &avatar)?,
-        &avatar,
-        TURNTABLE_SIZE,
-        TURNTABLE_FRAMES,
-        TURNTABLE_FPS,
-        &root.join("turntable.gif"),
-    )?;
-    write_mesh(
-        &root.join("body.glb"),
-        MeshFormat::Glb,
-        &out.verts,
-        &model.faces,
-    )?;
-    let dest = staged.commit()?;
-    if checkpoint.path.exists() {
-        std::fs::remove_file(&checkpoint.path).with_context(|| {
-            format!(
-                "cannot remove the finished fit's checkpoint {}",
-                checkpoint.path.display()
-            )
-        })?;
-    }
-    if !a.quiet {
-        let s = &out.report;
-        eprintln!(
-            "held-out PSNR: Stage I {:.2} dB, Stage II {:.2} dB ({} Gaussians); wrote {}",
-            s.stage1.heldout.psnr,
-            s.stage2.heldout.psnr,
-            s.stage2.gaussians,
-            dest.display()
-        );
-    }
-    Ok(())
-}
-
-/// The checkpoint of a fit into `output`: beside it, since the output folder itself only
-/// appears when the fit is complete.
-pub fn checkpoint_path(output: &std::path::Path) -> PathBuf {
-    let mut name = output.file_name().unwrap_or_default().to_os_string();
-    name.push(".checkpoint");
-    output.with_file_name(name)
-}
-
-/// The fitted body over up to eight held-out views, the mask's outline in red: where
-/// a leg, the tail or an ear leaves its outline, the avatar will tear there in motion.
-fn body_sheet(data: &TrainData, verts: &[f32], faces: &[[u32; 3]]) -> RgbaImage {
-    let views = data.test_views();
-    let views = &views[..views.len().min(8)];
-    let (w, h) = (views[0].camera.width(), views[0].camera.height());
-    let mesh = smalpets_views::Mesh::from_triangles(
-        verts.chunks_exact(3).map(glam::Vec3::from_slice).collect(),
-        faces.to_vec(),
-        [0.15, 0.45, 0.95, 1.0],
-    );
-    let opts = smalpets_views::MeshRenderOptions {
-        lighting: smalpets_views::Lighting::Lambert,
-        ..Default::default()
-    };
-    let cols = views.len().min(4) as u32;
-    let rows = (views.len() as u32).div_ceil(cols);
-    let mut sheet = RgbaImage::from_pixel(cols * w, rows * h, image::Rgba([255; 4]));
-    let mut gt = Vec::new();
-    for (i, v) in views.iter().enumerate() {
-        v.composite([1.0; 3], &mut gt);
-        let byte = |x: f32| (x.clamp(0.0, 1.0) * 255.0).round() as u8;
-        let photo = RgbaImage::from_fn(w, h, |x, y| {
-            let k = 3 * (y * w + x) as usize;
-            image::Rgba([byte(gt[k]), byte(gt[k + 1]), byte(gt[k + 2]), 255])
-        });
-        let mask = image::GrayImage::from_fn(w, h, |x, y| {
-            image::Luma([byte(v.alpha[(y * w + x) as usize])])
-        });
-        let body = smalpets_views::render_mesh(&mesh, &v.camera, &opts);
-        let tile = smalpets_photo::overlay::fit_overlay(&photo, &mask, &body);
-        let (x0, y0) = ((i as u32 % cols) * w, (i as u32 / cols) * h);
-        image::imageops::overlay(&mut sheet, &tile, i64::from(x0), i64::from(y0));
-    }
-    let zoom = 256u32.div_ceil(w).max(1);
-    image::imageops::resize(
-        &sheet,
-        zoom * sheet.width(),
-        zoom * sheet.height(),
-        image::imageops::FilterType::Nearest,
-    )
-}
-
-/// Ground truth | Stage I | Stage II for up to four held-out views, over white, titled
-/// with each stage's held-out PSNR.
-fn preview(data: &TrainData, out: &FitOutcome) -> anyhow::Result<RgbaImage> {
-    let views = data.test_views();
-    let views = &views[..views.len().min(4)];
-    let (w, h) = (views[0].camera.width(), views[0].camera.height());
-    let mut sheet = RgbaImage::from_pixel(3 * w, h * views.len() as u32, image::Rgba([255; 4]));
-    let opts = RenderOptions {
-        background: [1.0; 3],
-        ..Default::default()
-    };
-    let mut raster = Rasterizer::default();
-    let mut gt = Vec::new();
-    for (row, v) in views.iter().enumerate() {
-        v.composite([1.0; 3], &mut gt);
-        paste(&mut sheet, &gt, w, 0, row as u32 * h);
-        for (col, g) in [&out.stage1, &out.stage2].into_iter().enumerate() {
-            let img = render_rgb(&mut raster, g, v, &opts)?;
-            paste(&mut sheet, &img, w, (col as u32 + 1) * w, row as u32 * h);
-        }
-    }
-    // Small training views (the fast preset's 64 px) are blown up to be seen and titled.
-    let zoom = 128u32.div_ceil(w).max(1);
-    let sheet = image::imageops::resize(
-        &sheet,
-        zoom * sheet.width(),
-        zoom * sheet.height(),
-        image::imageops::FilterType::Nearest,
-    );
-    let (s1, s2) = (&out.report.stage1.heldout, &out.report.stage2.heldout);
-    Ok(super::caption::titled(
-        &sheet,
-        &[
-            "held-out view",
-            &format!("Stage I {:.1}dB", s1.psnr),
-            &format!("Stage II {:.1}dB", s2.psnr),
-        ],
-    ))
-}
-
-fn render_rgb(
-    raster: &mut Rasterizer,
-    g: &Gaussians,
-    v: &smalpets_fit::data::View,
-    opts: &RenderOptions,
-) -> anyhow::Result<Vec<f32>> {
-    Ok(raster.render(g, &v.camera, opts)?.rgb.clone())
-}
-
-fn paste(sheet: &mut RgbaImage, rgb: &[f32], w: u32, x0: u32, y0: u32) {
-    for (i, px) in rgb.chunks_exact(3).enumerate() {
-        let (x, y) = (i as u32 % w, i as u32 / w);
-        let c = |v: f32| (v.clamp(0.0, 1.0) * 255.0).round() as u8;
-        sheet.put_pixel(
-            x0 + x,
-            y0 + y,
-            image::Rgba([c(px[0]), c(px[1]), c(px[2]), 255]),
-        );
-    }
-}
-
-/// Progress bars, JSON lines, or silence.
-struct Display {
-    quiet: bool,
-    json: bool,
-    bar: Option<(&'static str, ProgressBar)>,
-}
-
-impl Display {
-    fn new(quiet: bool, json: bool) -> Self {
-        Self {
-            quiet,
-            json,
-            bar: None,
-        }
-    }
-
-    fn event(&mut self, p: Progress) {
-        if self.quiet {
-            return;
-        }
-        if self.json {
-            println!(
-                "{}",
-                json!({"stage": p.stage, "iter": p.iter, "total": p.total, "loss": p.loss,
-                       "gaussians": p.gaussians, "heldout_psnr": p.heldout_psnr})
-            );
-            return;
-        }
-        if self.bar.as_ref().is_none_or(|(s, _)| *s != p.stage) {
-            self.finish();
-            let bar = ProgressBar::new(p.total as u64).with_style(
-                ProgressStyle::with_template(
-                    "{prefix:>8} [{bar:30}] {pos}/{len} {msg} (ETA {eta})",
-                )
-                .expect("valid template")
-                .progress_chars("=> "),
-            );
-            bar.set_prefix(p.stage);
-            self.bar = Some((p.stage, bar));
-        }
-        let (_, bar) = self.bar.as_ref().expect("just set");
-        bar.set_position(p.iter as u64);
-        let mut msg = format!("loss {:.4}, {} Gaussians", p.loss, p.gaussians);
-        if let Some(psnr) = p.heldout_psnr {
-            msg.push_str(&format!(", held-out PSNR {psnr:.2} dB"));
-            bar.set_message(msg);
-            bar.finish();
-            return;
-        }
-        bar.set_message(msg);
-    }
-
-    fn finish(&mut self) {
-        if let Some((_, bar)) = self.bar.take()
-            && !bar.is_finished()
-        {
-            bar.finish();
-        }
-    }
+    done.map(|_| ())
 }

@@ -1,9 +1,6 @@
 //! `smalpets model ...`: inspect a body model, pose it and write the mesh or a picture,
 //! build a model from a segmented template mesh, and convert a SMAL pickle to our format.
 
-pub mod mesh_out;
-pub mod render;
-
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
@@ -12,7 +9,8 @@ use smalpets_smal::builder::{BuildOptions, JointSource, build_model};
 use smalpets_smal::{BodyModel, BodyParams, Lbs, quadruped};
 
 use super::body_model::SmalArg;
-use mesh_out::MeshFormat;
+use smalpets_pipeline::mesh_out::{self, MeshFormat};
+use smalpets_pipeline::picture as render;
 
 #[derive(Debug, clap::Subcommand)]
 pub enum ModelCommand {

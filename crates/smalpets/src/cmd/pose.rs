@@ -7,8 +7,9 @@ use anyhow::bail;
 use smalpets_rig::drive::Driver;
 use smalpets_rig::pose::{apply, parse_pose};
 
-use super::animate::{check_size, open_avatar, stage};
+use super::animate::{check_size, open_avatar};
 use super::body_model::SmalArg;
+use smalpets_pipeline::stage;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -59,7 +60,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if png {
         let cam = stage::still(a.size, &model, &avatar, driver.verts());
         let img = stage::Painter::of(&avatar).paint(driver.gaussians(), &cam)?;
-        super::model::render::write_png(&a.output, &img)?;
+        smalpets_pipeline::picture::write_png(&a.output, &img)?;
     } else {
         let g = driver.gaussians();
         smalpets_core::atomic::write_atomic_with(&a.output, |w| {

@@ -1,14 +1,15 @@
 //! `smalpets render AVATAR [--turntable] -o OUT`: the avatar as fitted, as one
 //! picture from the side, or a turntable circling it once (GIF, MP4 or PNG frames).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use glam::Vec3;
-use smalpets_rig::avatar::Avatar;
 use smalpets_rig::drive::Driver;
 
-use super::animate::{Frames, check_rate, check_size, open_avatar, output::Sink, play, stage};
+use super::animate::{check_rate, check_size, open_avatar};
 use super::body_model::SmalArg;
+use super::progress::Display;
+use smalpets_pipeline::playback::write_turntable;
+use smalpets_pipeline::stage;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -54,31 +55,21 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         }
         let cam = stage::still(a.size, &model, &avatar, &avatar.rest_verts);
         let img = stage::Painter::of(&avatar).paint(&avatar.gaussians, &cam)?;
-        super::model::render::write_png(&a.output, &img)?;
+        smalpets_pipeline::picture::write_png(&a.output, &img)?;
         println!("wrote {}", a.output.display());
         return Ok(());
     }
-    let out = write_turntable(&mut driver, &avatar, a.size, a.frames, a.fps, &a.output)?;
+    let show = Display::new(false, false);
+    let out = write_turntable(
+        &mut driver,
+        &avatar,
+        a.size,
+        a.frames,
+        a.fps,
+        &a.output,
+        &|e| show.event(e),
+    )?;
+    show.finish();
     println!("wrote {} ({} frames)", out.display(), a.frames);
     Ok(())
-}
-
-/// Writes `frames` views circling `avatar` once at `size` pixels to `output` (.gif, .mp4
-/// or a folder/), `fps` frames a second; returns where it went.
-pub fn write_turntable(
-    driver: &mut Driver<'_>,
-    avatar: &Avatar,
-    size: u32,
-    frames: usize,
-    fps: f32,
-    output: &Path,
-) -> anyhow::Result<PathBuf> {
-    let mut sink = Sink::open(output)?;
-    let up = Vec3::from(avatar.up);
-    let view = stage::side_view(driver.model(), avatar);
-    let pos = stage::subsample(&avatar.rest_verts, 1);
-    let cams = stage::orbit(&pos, size, view, up, frames);
-    let poses = Frames::Params(vec![avatar.params.clone(); frames]);
-    play(driver, &poses, &cams, &mut sink)?;
-    sink.finish(fps)
 }

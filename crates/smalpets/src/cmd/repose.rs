@@ -37,12 +37,14 @@ use smalpets_rig::motion::phrase::{Reading, understand};
 use smalpets_rig::motion::{LIBRARY, Motion};
 use smalpets_smal::{BodyModel, BodyParams};
 
-use super::animate::output::Sink;
-use super::animate::stage::CameraMode;
-use super::animate::{Frames, check_rate, check_size, open_avatar, plan_cameras, play};
+use super::animate::{check_rate, check_size, open_avatar};
 use super::body_model::SmalArg;
-use super::fit::photo::segmented;
-use super::model::render::write_png;
+use super::progress::Display;
+use smalpets_pipeline::photo::segmented;
+use smalpets_pipeline::picture::write_png;
+use smalpets_pipeline::playback::{Frames, plan_cameras, play};
+use smalpets_pipeline::sink::Sink;
+use smalpets_pipeline::stage::CameraMode;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -145,7 +147,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let mut driver = Driver::new(&model, &avatar)?;
     let gif = root.join("repose.gif");
     let mut sink = Sink::open(&gif)?;
-    play(&mut driver, &shown, &cams, &mut sink)?;
+    let show = Display::new(false, false);
+    play(&mut driver, &shown, &cams, &mut sink, &|e| show.event(e))?;
+    show.finish();
     sink.finish(a.fps)?;
     let mut report = plan.report;
     report["avatar"] = json!(a.avatar.display().to_string());

@@ -25,11 +25,11 @@ use smalpets_photo::silhouette_fit::{FitSchedule, fit_pose, follow_pose};
 use smalpets_rig::avatar::Avatar;
 use smalpets_smal::{BodyModel, BodyParams};
 
-use super::animate::output::encode_gif;
 use super::animate::{check_rate, open_avatar};
 use super::body_model::SmalArg;
-use super::fit::photo::{mask_of, read_image, saliency_net};
 use super::repose::reposed_at;
+use smalpets_pipeline::photo::{mask_of, read_image, saliency_net};
+use smalpets_pipeline::sink::encode_gif;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {

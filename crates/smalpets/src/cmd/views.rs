@@ -1,16 +1,11 @@
 //! `smalpets views`: render the pseudo-ground-truth multi-view dataset of an asset.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use anyhow::bail;
-use indicatif::{ProgressBar, ProgressStyle};
-use serde_json::json;
-use smalpets_core::atomic::{check_writable, write_atomic};
-use smalpets_views::dataset::{contact_sheet, encode_png, transformed};
-use smalpets_views::orient::{SignedAxis, guess_orientation, normalized_from_asset};
-use smalpets_views::{
-    DatasetSpec, ImportOptions, Lighting, MeshRenderOptions, ViewSphere, load_asset, write_dataset,
-};
+use smalpets_pipeline::views::{ViewsSpec, render_views};
+use smalpets_views::orient::SignedAxis;
+
+use super::progress::Display;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -61,33 +56,6 @@ pub struct Args {
     pub quiet: bool,
 }
 
-impl Args {
-    /// The dataset of `asset` at `size`² that `smalpets fit --asset` renders: DESIGN.md's
-    /// 96 views (8 held out) and 40° FoV, but with the cameras at radius 3 instead of 2,
-    /// where the whole unit sphere fits the frame (1/sin 20° ≈ 2.92): at radius 2 side
-    /// views clip a long animal's head and tail, and the fit would learn the clipped
-    /// silhouette.
-    pub fn for_fit(asset: &Path, output: &Path, size: u32) -> Self {
-        Self {
-            asset: asset.to_path_buf(),
-            output: output.to_path_buf(),
-            count: 96,
-            holdout: 8,
-            radius: 3.0,
-            fov: 40.0,
-            size,
-            elevation: None,
-            up: None,
-            forward: None,
-            frame: None,
-            animation: None,
-            lit: false,
-            contact_sheet: false,
-            quiet: false,
-        }
-    }
-}
-
 fn parse_band(s: &str) -> Result<(f32, f32), String> {
     let (a, b) = s
         .split_once(',')
@@ -106,117 +74,25 @@ fn parse_band(s: &str) -> Result<(f32, f32), String> {
     Ok((a, b))
 }
 
-/// Where the contact sheet of dataset folder `out` goes.
-fn sheet_path(out: &Path) -> PathBuf {
-    let mut name = out.file_name().unwrap_or_default().to_os_string();
-    name.push(".contact.png");
-    out.with_file_name(name)
-}
-
 pub fn run(a: Args) -> anyhow::Result<()> {
-    if a.count == 0
-        || a.size == 0
-        || !(f32::EPSILON..180.0).contains(&a.fov)
-        || a.radius.is_nan()
-        || a.radius <= 1.0
-    {
-        bail!(
-            "--count and --size must be positive, --fov in (0, 180) degrees and --radius above 1 (the asset fills the unit sphere)"
-        );
-    }
-    if let (Some(u), Some(f)) = (a.up, a.forward)
-        && u.axis == f.axis
-    {
-        bail!("--up {u} and --forward {f} must be different axes");
-    }
-    check_writable(&a.output)?;
-    let opts = ImportOptions {
-        frame: a.frame,
-        animation: a.animation.clone(),
-    };
-    let asset = load_asset(&a.asset, &opts)?;
-    let guess = guess_orientation(&asset);
-    let up = a.up.unwrap_or(guess.up);
-    let forward = match a.forward {
-        Some(f) => f.vector(),
-        None if up == guess.up => guess.forward,
-        // A user-chosen up invalidates the guessed forward: take the guessed direction
-        // made perpendicular, or any axis perpendicular to up.
-        None => {
-            let f = guess.forward - up.vector() * guess.forward.dot(up.vector());
-            if f.length() > 0.3 {
-                f.normalize()
-            } else {
-                SignedAxis::new((up.axis + 1) % 3, true).vector()
-            }
-        }
-    };
-    if forward.cross(up.vector()).length() < 1e-3 {
-        bail!("--forward must not be parallel to the up axis {up}");
-    }
-    let m = normalized_from_asset(&asset.positions(), up.vector(), forward);
-    let views = ViewSphere {
+    let spec = ViewsSpec {
+        asset: a.asset,
+        output: a.output,
         count: a.count,
-        radius: a.radius,
-        fov_y_deg: a.fov,
-        size: a.size,
-        elevation_deg: a.elevation.unwrap_or((-90.0, 90.0)),
-    };
-    let render = MeshRenderOptions {
-        lighting: if a.lit {
-            Lighting::Lambert
-        } else {
-            Lighting::Unlit
-        },
-        ..Default::default()
-    };
-    let mut notes = serde_json::Map::new();
-    notes.insert("up".into(), json!(up.to_string()));
-    notes.insert("forward".into(), json!(forward.to_array()));
-    notes.insert("up_guessed".into(), json!(a.up.is_none()));
-    notes.insert("frame".into(), json!(a.frame));
-    let spec = DatasetSpec {
-        views,
         holdout: a.holdout,
-        render,
-        normalized_from_asset: m,
-        notes,
+        radius: a.radius,
+        fov: a.fov,
+        size: a.size,
+        elevation: a.elevation,
+        up: a.up,
+        forward: a.forward,
+        frame: a.frame,
+        animation: a.animation,
+        lit: a.lit,
+        contact_sheet: a.contact_sheet,
     };
-    let bar = if a.quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(a.count as u64)
-    }
-    .with_style(
-        ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} views ({elapsed})")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
-    bar.set_message("rendering");
-    let start = std::time::Instant::now();
-    let dir = write_dataset(&asset, &spec, &a.output, &|| bar.inc(1))?;
-    bar.finish_and_clear();
-    if !a.quiet {
-        eprintln!(
-            "wrote {} views ({}x{}) to {} in {:.2} s (up {up}, forward [{:.2}, {:.2}, {:.2}])",
-            a.count,
-            a.size,
-            a.size,
-            dir.display(),
-            start.elapsed().as_secs_f64(),
-            forward.x,
-            forward.y,
-            forward.z
-        );
-    }
-    if a.contact_sheet {
-        let content = transformed(&asset.content, m);
-        let sheet = contact_sheet(&content, &views, 256, &render, &asset.path)?;
-        let path = sheet_path(&dir);
-        write_atomic(&path, &encode_png(&sheet, &path)?)?;
-        if !a.quiet {
-            eprintln!("wrote the contact sheet {}", path.display());
-        }
-    }
+    let show = Display::new(a.quiet, false);
+    render_views(&spec, &|e| show.event(e))?;
+    show.finish();
     Ok(())
 }

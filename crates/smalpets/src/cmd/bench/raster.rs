@@ -1,8 +1,9 @@
 //! `smalpets bench raster`: the rasterizer on the scene of shared/bench/README.md, the
 //! same scene `torch_splat_bench.py` builds, so the two can be compared as ratios.
 
-use super::{cpu_ms, median_ms, peak_rss_mb};
+use super::{cpu_ms, median_ms};
 use smalpets_core::adam::{Adam, AdamConfig};
+use smalpets_core::stats::peak_rss_mb;
 use smalpets_raster::{ImageGrads, Rasterizer, RenderOptions, bench_scene};
 
 #[derive(Debug, clap::Args)]

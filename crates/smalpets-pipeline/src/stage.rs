@@ -20,7 +20,7 @@ use smalpets_rig::motion::posture;
 use smalpets_smal::BodyModel;
 use smalpets_splat::Gaussians;
 
-use crate::cmd::model::render::frame_view;
+use crate::picture::frame_view;
 
 /// Backdrop (display RGB, 0..1): a light warm grey.
 const BACKDROP: [f32; 3] = [0.93, 0.93, 0.91];
@@ -29,7 +29,8 @@ const BACKDROP: [f32; 3] = [0.93, 0.93, 0.91];
 pub const FOLLOW_TRAVEL: f32 = 0.2;
 
 /// How the camera moves.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum CameraMode {
     /// Fixed, or follow when the animal travels more than a fifth of its length.
     Auto,

@@ -38,8 +38,9 @@ use smalpets_views::dataset::{render_view, transformed};
 use smalpets_views::orient::SignedAxis;
 use smalpets_views::{AssetContent, Lighting, Mesh, MeshRenderOptions, load_asset, render_mesh};
 
-use crate::cmd::model::mesh_out::write_coloured_glb;
-use crate::cmd::model::render::write_png;
+use crate::events::{Event, Events};
+use crate::mesh_out::write_coloured_glb;
+use crate::picture::write_png;
 
 /// The proxy GLB's axes after import: the SMAL frame (z up, x forward) under the GLB
 /// writer's −90° node rotation about x, i.e. glTF's +y up and +x forward.
@@ -55,37 +56,23 @@ pub const PHOTO_VIEW_WEIGHT: usize = 8;
 /// Longest side of the body-fit score (whole photo) and of `photo_view.png` (the animal's box).
 const SCORE_SIZE: u32 = 512;
 
-/// The photo input of `smalpets fit`.
-#[derive(Debug, Clone, Default, clap::Args)]
-pub struct PhotoArgs {
-    /// A photo of one animal (PNG with alpha, or any photo with --mask, or a photo for
-    /// automatic segmentation): a textured body proxy is made from it first.
-    #[arg(long)]
-    pub image: Option<PathBuf>,
-    /// The animal's mask for --image, of the photo's size: grey (≥ 128 = animal), or a
-    /// cut-out whose alpha is the mask.
-    #[arg(long, requires = "image")]
+/// A photo to fit, and what is known of it (`smalpets fit --image` and its flags).
+#[derive(Debug, Clone, Default)]
+pub struct PhotoInput {
+    /// A photo of one animal (PNG with alpha, or any photo with a mask, or a photo for
+    /// automatic segmentation).
+    pub image: PathBuf,
+    /// The animal's mask, of the photo's size: grey (≥ 128 = animal), or a cut-out
+    /// whose alpha is the mask.
     pub mask: Option<PathBuf>,
-    /// A rectangle x,y,w,h (pixels) around the animal, seeding automatic segmentation.
-    #[arg(long, requires = "image", value_parser = parse_rect)]
+    /// A rectangle around the animal, seeding automatic segmentation.
     pub rect: Option<Rect>,
-    /// 2D keypoints for --image (StanfordExtra / SMALify JSON), extra terms of the body fit.
-    #[arg(long, requires = "image")]
+    /// 2D keypoints (StanfordExtra / SMALify JSON), extra terms of the body fit.
     pub keypoints: Option<PathBuf>,
-    /// The salient-object model for automatic segmentation (an ONNX file of a model
-    /// `smalpets models list` names); default: the installed u2netp, else the
-    /// weight-free graph cut alone.
-    #[arg(long, requires = "image", value_name = "FILE")]
+    /// The salient-object model (ONNX); default: the installed one, else the graph cut alone.
     pub seg_model: Option<PathBuf>,
-    /// Re-pose the body fitted to --image to the neutral standing pose before texturing
-    /// and training (animations then start from a clean rest pose).
-    #[arg(long, requires = "image")]
+    /// Re-pose the photo's body to the neutral standing pose before texturing.
     pub canonical: bool,
-}
-
-fn parse_rect(s: &str) -> Result<Rect, String> {
-    s.parse()
-        .map_err(|e: smalpets_photo::PhotoError| e.to_string())
 }
 
 /// What the photo stage made, kept for scoring the avatar at the end.
@@ -103,7 +90,7 @@ pub struct Prepared {
     report: Value,
 }
 
-pub(crate) fn read_image(path: &Path, what: &str) -> anyhow::Result<image::DynamicImage> {
+pub fn read_image(path: &Path, what: &str) -> anyhow::Result<image::DynamicImage> {
     image::ImageReader::open(path)
         .with_context(|| format!("{}: cannot open the {what}", path.display()))?
         .with_guessed_format()
@@ -119,7 +106,7 @@ pub(crate) fn read_image(path: &Path, what: &str) -> anyhow::Result<image::Dynam
 
 /// A mask image as grey levels: its alpha channel when it has a real one (a cut-out,
 /// as background removers write), else its brightness.
-pub(crate) fn mask_of(img: image::DynamicImage) -> GrayImage {
+pub fn mask_of(img: image::DynamicImage) -> GrayImage {
     if img.color().has_alpha() {
         let rgba = img.to_rgba8();
         if rgba.pixels().any(|p| p[3] != 255) {
@@ -133,14 +120,14 @@ pub(crate) fn mask_of(img: image::DynamicImage) -> GrayImage {
 
 /// Foreground, body fit, texture and proxy of `a.image`, written into `root`.
 pub fn prepare(
-    a: &PhotoArgs,
+    a: &PhotoInput,
     model: &BodyModel,
     family: &str,
     preset: smalpets_fit::options::Preset,
     root: &Path,
-    quiet: bool,
+    on: Events,
 ) -> anyhow::Result<Prepared> {
-    let path = a.image.as_ref().expect("prepare is called with --image");
+    let path = &a.image;
     let start = Instant::now();
     let (photo, fg) = segmented(
         path,
@@ -150,8 +137,8 @@ pub fn prepare(
         a.seg_model.as_deref(),
     )?;
     // Said after the photo passed its checks, so a bad photo still fails in one line.
-    if matches!(fg.method, ForegroundMethod::Auto { learned: false, .. }) && !quiet {
-        eprintln!("photo: {HOW_TO_INSTALL}");
+    if matches!(fg.method, ForegroundMethod::Auto { learned: false, .. }) {
+        on(Event::Note(format!("photo: {HOW_TO_INSTALL}")));
     }
     let mask = fg.mask;
     write_png(
@@ -195,22 +182,20 @@ pub fn prepare(
     let proxy_path = root.join("proxy.glb");
     write_coloured_glb(&proxy_path, &proxy.verts, &proxy.faces, &proxy.colours)?;
     let texture_s = t.elapsed().as_secs_f64();
-    if !quiet {
-        eprintln!(
-            "photo: foreground from {}, body fit IoU {body_iou:.3} (heading {}°, from {}) in {fit_s:.1} s; proxy of {} vertices ({} seen, {} mirrored, {} diffused)",
-            fg.method.label(),
-            fit.heading_deg,
-            fit.start_pose,
-            proxy.verts.len() / 3,
-            proxy.texture.seen,
-            proxy.texture.mirrored,
-            proxy.texture.diffused
-        );
-        if matches!(fg.method, ForegroundMethod::Auto { rect: false, .. }) {
-            eprintln!(
-                "photo: the foreground was found automatically; if the red outline in fit.png is not the animal, pass --rect x,y,w,h around it or --mask"
-            );
-        }
+    on(Event::Note(format!(
+        "photo: foreground from {}, body fit IoU {body_iou:.3} (heading {}°, from {}) in {fit_s:.1} s; proxy of {} vertices ({} seen, {} mirrored, {} diffused)",
+        fg.method.label(),
+        fit.heading_deg,
+        fit.start_pose,
+        proxy.verts.len() / 3,
+        proxy.texture.seen,
+        proxy.texture.mirrored,
+        proxy.texture.diffused
+    )));
+    if matches!(fg.method, ForegroundMethod::Auto { rect: false, .. }) {
+        on(Event::Note(
+            "photo: the foreground was found automatically; if the red outline in fit.png is not the animal, pass --rect x,y,w,h around it or --mask".into(),
+        ));
     }
     let report = json!({
         "image": path.display().to_string(),
@@ -252,7 +237,7 @@ pub fn prepare(
 /// The photo at `path` (named `what` in errors) and its foreground: the mask file when
 /// given, else automatic segmentation inside `rect` with the `seg_model` network (or
 /// the installed one).
-pub(crate) fn segmented(
+pub fn segmented(
     path: &Path,
     what: &str,
     mask: Option<&Path>,
@@ -275,7 +260,7 @@ pub(crate) fn segmented(
 
 /// The salient-object network automatic segmentation fuses with its graph cut: the file
 /// given, else the installed default; `None` when there is none.
-pub(crate) fn saliency_net(file: Option<&Path>) -> anyhow::Result<Option<SaliencyNet>> {
+pub fn saliency_net(file: Option<&Path>) -> anyhow::Result<Option<SaliencyNet>> {
     if let Some(f) = file {
         return Ok(Some(SaliencyNet::from_file(f)?));
     }
@@ -408,7 +393,7 @@ impl InputView {
             let img = over_white(rgb, alpha, w, h);
             image::imageops::overlay(&mut sheet, &img, (k as i64 + 1) * w as i64, 0);
         }
-        crate::cmd::caption::titled(&sheet, &["photo", "proxy", "avatar"])
+        crate::caption::titled(&sheet, &["photo", "proxy", "avatar"])
     }
 }
 

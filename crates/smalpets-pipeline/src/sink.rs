@@ -86,7 +86,7 @@ impl Sink {
             Sink::Gif { frames, .. } | Sink::Mp4 { frames, .. } => frames.push(img),
             Sink::Dir { staged, count } => {
                 let p = staged.path().join(format!("frame_{:04}.png", *count));
-                crate::cmd::model::render::write_png(&p, &img)?;
+                crate::picture::write_png(&p, &img)?;
                 *count += 1;
             }
         }
