@@ -34,6 +34,7 @@ use smalpets_smal::BodyModel;
 use smalpets_splat::Gaussians;
 
 use crate::events::{Cancel, Cancelled, Event, Events};
+use crate::generators::{Generator, expect_output};
 use crate::mesh_out::{MeshFormat, write_mesh};
 use crate::photo::{self, PhotoInput};
 use crate::picture::write_png;
@@ -56,6 +57,12 @@ pub enum FitInput {
     Views(PathBuf),
     /// One photo: a textured body proxy is made from it first.
     Photo(PhotoInput),
+    /// One photo turned into a 3D asset by the user's own image-to-3D generator
+    /// ([`crate::generators`]); the fit goes on with that asset.
+    Generated {
+        image: PathBuf,
+        generator: Generator,
+    },
 }
 
 impl FitInput {
@@ -64,6 +71,7 @@ impl FitInput {
         match self {
             FitInput::Asset(p) | FitInput::Views(p) => p,
             FitInput::Photo(p) => &p.image,
+            FitInput::Generated { image, .. } => image,
         }
     }
 }
@@ -97,6 +105,47 @@ pub struct FitSummary {
     pub poor_fit: bool,
     /// The whole `report.json`.
     pub report: serde_json::Value,
+}
+
+/// Runs the image-to-3D `generator` on `image` into `root/generated.EXT` (GLB unless the
+/// config names another format) and checks that the asset it wrote can be read.
+fn generate_asset(
+    image: &Path,
+    generator: &Generator,
+    root: &Path,
+    on: Events,
+    cancel: &Cancel,
+) -> anyhow::Result<PathBuf> {
+    if !image.is_file() {
+        bail!("{}: no such photo", image.display());
+    }
+    let image = std::path::absolute(image)
+        .with_context(|| format!("{}: cannot resolve the path", image.display()))?;
+    let name = format!("generated.{}", generator.ext.as_deref().unwrap_or("glb"));
+    let out = root.join(&name);
+    generator.run(
+        &[
+            ("input", &image.to_string_lossy()),
+            ("output", &out.to_string_lossy()),
+        ],
+        root,
+        on,
+        cancel,
+    )?;
+    expect_output(generator, &out).map_err(|e| {
+        anyhow::anyhow!(
+            "{}",
+            e.to_string().replace(&out.display().to_string(), &name)
+        )
+    })?;
+    smalpets_views::load_asset(&out, &smalpets_views::ImportOptions::default()).map_err(|e| {
+        anyhow::anyhow!(
+            "generator `{}` wrote {name}, which is not a readable 3D asset: {}",
+            generator.name,
+            e.to_string().replace(&out.display().to_string(), &name)
+        )
+    })?;
+    Ok(out)
 }
 
 /// The checkpoint of a fit into `output`: beside it, since the output folder itself only
@@ -146,6 +195,10 @@ pub fn fit_avatar(
     let asset = match (&photo, &req.input) {
         (Some(p), _) => Some(p.proxy_path.clone()),
         (None, FitInput::Asset(a)) => Some(a.clone()),
+        (None, FitInput::Generated { image, generator }) => {
+            on(Event::Step("generate"));
+            Some(generate_asset(image, generator, &root, on, cancel)?)
+        }
         _ => None,
     };
     let views_dir = match (&asset, &req.input) {

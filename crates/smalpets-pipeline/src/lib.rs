@@ -4,6 +4,8 @@
 //! - [`fit_avatar`]: an asset, a views folder or a photo ([`FitInput`]) in, an avatar
 //!   folder out, in named steps, reporting [`events::Event`]s and stopping when a
 //!   [`events::Cancel`] is raised; the folder appears whole or not at all.
+//! - [`generators`]: the generative models users run themselves (image-to-3D, image
+//!   edits, video to meshes), as configured commands the pipeline runs and checks.
 //! - [`views`]: an asset's pseudo-ground-truth dataset; [`photo`]: a photo's foreground,
 //!   body and textured proxy (also what `repose --target` and `track` read frames with).
 //! - What every front end writes: pictures ([`picture`], [`caption`]), body meshes
@@ -40,6 +42,7 @@
 pub mod caption;
 pub mod events;
 mod fit;
+pub mod generators;
 pub mod mesh_out;
 pub mod photo;
 pub mod picture;

@@ -1061,3 +1061,87 @@ fn batch_rejects_bad_manifests_and_flags_before_any_work() {
         Some(&out),
     );
 }
+
+#[test]
+fn generators_that_fail_hang_or_write_junk_are_named_and_leave_nothing() {
+    let c = Case::new();
+    let out = c.path("out");
+    let photo = c.write(
+        "my dog; $(touch pwned).png",
+        &png_bytes(image::DynamicImage::new_rgb8(8, 8)),
+    );
+    let photo = photo.to_str().unwrap();
+    c.write(
+        "gen.toml",
+        br#"oom = ["sh", "-c", "echo loading weights >&2; echo 'CUDA out of memory' >&2; exit 3"]
+junk = ["sh", "-c", "echo junk > \"$0\"", "{output}"]
+silent = ["true"]
+[hang]
+command = ["sleep", "30"]
+timeout_s = 1
+"#,
+    );
+    // --quiet: without it the fit says which command it starts before the error.
+    let fit = |name: &str| {
+        vec![
+            "fit",
+            "--image",
+            photo,
+            "--generator",
+            name,
+            "--config",
+            "gen.toml",
+            "--preset",
+            "fast",
+            "--quiet",
+            "-o",
+            "out",
+        ]
+        .into_iter()
+        .map(String::from)
+        .collect::<Vec<_>>()
+    };
+    for (name, mentions) in [
+        ("oom", &["`oom` failed", "CUDA out of memory"][..]),
+        ("hang", &["`hang` ran past its timeout of 1 s"][..]),
+        (
+            "junk",
+            &["`junk` wrote generated.glb", "not a readable 3D asset"][..],
+        ),
+        (
+            "silent",
+            &["`silent` exited successfully but did not write generated.glb"][..],
+        ),
+        (
+            "nope",
+            &[
+                "gen.toml names no such generator",
+                "hang, junk, oom, silent",
+            ][..],
+        ),
+    ] {
+        let args = fit(name);
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        c.fails(&args, mentions, Some(&out));
+    }
+    assert!(
+        !c.path("pwned").exists(),
+        "a file name was run as a command"
+    );
+    c.write("bad.toml", b"image_to_3d = [\"x\", \"{inptu}\"]\n");
+    c.fails(
+        &[
+            "fit",
+            "--image",
+            photo,
+            "--generator",
+            "image_to_3d",
+            "--config",
+            "bad.toml",
+            "-o",
+            "out",
+        ],
+        &["bad.toml", "unknown placeholder {inptu}"],
+        Some(&out),
+    );
+}

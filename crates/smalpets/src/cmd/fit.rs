@@ -10,6 +10,7 @@ use serde_json::Value;
 use smalpets_fit::options::{FitOptions, Preset};
 use smalpets_photo::segment::Rect;
 use smalpets_pipeline::events::Cancel;
+use smalpets_pipeline::generators::Generators;
 use smalpets_pipeline::photo::PhotoInput;
 use smalpets_pipeline::{CHECKPOINT_EVERY, FitInput, FitRequest, fit_avatar};
 
@@ -130,6 +131,17 @@ pub struct PhotoArgs {
     /// and training (animations then start from a clean rest pose).
     #[arg(long, requires = "image")]
     pub canonical: bool,
+    /// Turn --image into a 3D asset with your own image-to-3D model first (TripoSG,
+    /// TRELLIS, SAM 3D, ...): the generator of this name in the generators config, e.g.
+    /// `image_to_3d = ["python", "run_triposg.py", "--image", "{input}", "--out", "{output}"]`
+    /// (the arguments a list, run without a shell; {output} is a .glb unless the entry's
+    /// `ext` says otherwise). The fit goes on with the asset it writes.
+    #[arg(long, requires = "image", value_name = "NAME", conflicts_with_all = ["mask", "rect", "keypoints", "canonical", "seg_model"])]
+    pub generator: Option<String>,
+    /// The generators config (TOML). Default: SMALPETS_CONFIG, else generators.toml in
+    /// the user's config folder (~/.config/smalpets/).
+    #[arg(long, requires = "generator", value_name = "FILE")]
+    pub config: Option<PathBuf>,
 }
 
 pub fn parse_rect(s: &str) -> Result<Rect, String> {
@@ -143,6 +155,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let input = match (a.asset, a.views, a.photo.image) {
         (Some(p), _, _) => FitInput::Asset(p),
         (None, Some(v), _) => FitInput::Views(v),
+        (None, None, Some(image)) if a.photo.generator.is_some() => {
+            let name = a.photo.generator.as_deref().expect("checked");
+            let generator = Generators::load(a.photo.config.as_deref())?
+                .get(name)?
+                .clone();
+            FitInput::Generated { image, generator }
+        }
         (None, None, Some(image)) => FitInput::Photo(PhotoInput {
             image,
             mask: a.photo.mask,
