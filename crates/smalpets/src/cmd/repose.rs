@@ -40,11 +40,13 @@ use smalpets_smal::{BodyModel, BodyParams};
 use super::animate::{check_rate, check_size, open_avatar};
 use super::body_model::SmalArg;
 use super::progress::Display;
+use smalpets_pipeline::events::Cancel;
+use smalpets_pipeline::generators::{Generators, expect_output};
 use smalpets_pipeline::photo::segmented;
 use smalpets_pipeline::picture::write_png;
 use smalpets_pipeline::playback::{Frames, plan_cameras, play};
 use smalpets_pipeline::sink::Sink;
-use smalpets_pipeline::stage::CameraMode;
+use smalpets_pipeline::stage::{CameraMode, Painter, still};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -74,6 +76,16 @@ pub struct Args {
     /// up", "lift the right hind leg by 40 degrees", ...
     #[arg(long, value_name = "PHRASE")]
     pub to: Option<String>,
+    /// With --to: get the target picture from your own image editor (Qwen-Image-Edit,
+    /// ...): the generator of this name in the generators config (see `fit --generator`)
+    /// gets a picture of the avatar as {input}, the phrase as {prompt} and writes
+    /// {output} (a .png unless its `ext` says otherwise), which is then the --target.
+    #[arg(long, requires = "to", value_name = "NAME")]
+    pub generator: Option<String>,
+    /// The generators config (TOML). Default: SMALPETS_CONFIG, else generators.toml in
+    /// the user's config folder (~/.config/smalpets/).
+    #[arg(long, requires = "generator", value_name = "FILE")]
+    pub config: Option<PathBuf>,
     /// Output folder (must not exist, or be empty).
     #[arg(short, long, value_name = "DIR")]
     pub output: PathBuf,
@@ -119,10 +131,21 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let staged = StagedDir::new(&a.output)?;
     let root = staged.path();
     let start = Instant::now();
-    let plan = match (&a.target, &a.to) {
-        (Some(photo), _) => to_photo(&a, photo, &model, &avatar, root)?,
-        (None, Some(phrase)) => to_phrase(phrase, a.seconds)?,
-        (None, None) => bail!("give --target PHOTO or --to PHRASE"),
+    let plan = match (&a.target, &a.to, &a.generator) {
+        (Some(photo), _, _) => to_photo(&a, photo, &model, &avatar, root)?,
+        (None, Some(phrase), Some(name)) => {
+            let scratch = tempfile::tempdir()
+                .map_err(|e| anyhow::anyhow!("cannot make a folder for the editor: {e}"))?;
+            let edited = edited_target(&a, name, phrase, &model, &avatar, scratch.path())?;
+            let mut plan = to_photo(&a, &edited, &model, &avatar, root)?;
+            let keep = root.join(edited.file_name().expect("a file name"));
+            std::fs::copy(&edited, &keep)
+                .map_err(|e| anyhow::anyhow!("cannot keep the edited target: {e}"))?;
+            plan.report["generator"] = json!({ "name": name, "prompt": phrase });
+            plan
+        }
+        (None, Some(phrase), None) => to_phrase(phrase, a.seconds)?,
+        (None, None, _) => bail!("give --target PHOTO or --to PHRASE"),
     };
     let motion = Motion::from_toml(&plan.name, &plan.toml, Path::new("motion.toml"))?;
     let frames = motion.frames_on(&model, &avatar, a.fps, None)?;
@@ -217,6 +240,43 @@ fn to_phrase(phrase: &str, seconds: f32) -> anyhow::Result<Plan> {
         name,
         report: json!({ "to": phrase, "understood": u.how }),
     })
+}
+
+/// Size of the avatar's picture an image editor is given.
+const EDIT_SIZE: u32 = 512;
+
+/// The target picture the image editor `name` makes of the avatar for `phrase`: the
+/// avatar drawn as fitted into `dir` (`avatar.png`), given to the editor with the phrase,
+/// and what it wrote (`edited.png`), checked to be a readable image.
+fn edited_target(
+    a: &Args,
+    name: &str,
+    phrase: &str,
+    model: &BodyModel,
+    avatar: &Avatar,
+    dir: &Path,
+) -> anyhow::Result<PathBuf> {
+    let editor = Generators::load(a.config.as_deref())?.get(name)?.clone();
+    let source = dir.join("avatar.png");
+    let cam = still(EDIT_SIZE, model, avatar, &avatar.rest_verts);
+    write_png(
+        &source,
+        &Painter::of(avatar).paint(&avatar.gaussians, &cam)?,
+    )?;
+    let out = dir.join(format!("edited.{}", editor.ext.as_deref().unwrap_or("png")));
+    let show = Display::new(false, false);
+    editor.run(
+        &[
+            ("input", &source.to_string_lossy()),
+            ("prompt", phrase),
+            ("output", &out.to_string_lossy()),
+        ],
+        dir,
+        &|e| show.event(e),
+        &Cancel::new(),
+    )?;
+    expect_output(&editor, &out)?;
+    Ok(out)
 }
 
 /// The avatar's body fitted to the target photo's silhouette; writes `fit.png` and
@@ -388,6 +448,8 @@ mod tests {
             rect: None,
             seg_model: None,
             to: None,
+            generator: None,
+            config: None,
             output,
             seconds: 0.5,
             size: 48,
@@ -520,5 +582,34 @@ mod tests {
         let pose = read_json(&out.join("pose.json"));
         let lift: f32 = (1..=7).map(|k| degrees(&pose, &format!("Tail{k}")).y).sum();
         assert!(lift > 20.0, "the tail went up {lift}° of the true 60°");
+
+        // The same target, as an image editor's answer to a phrase: a stand-in that
+        // notes the prompt it was given and "edits" by handing back the render.
+        let said = dir.path().join("prompt.txt");
+        let config = dir.path().join("gen.toml");
+        std::fs::write(
+            &config,
+            format!(
+                "edit = [\"sh\", \"-c\", \"printf '%s' \\\"$1\\\" > {}; cp {} \\\"$2\\\"\", \"sh\", \"{{prompt}}\", \"{{output}}\"]\n",
+                said.display(),
+                dir.path().join("target.png").display()
+            ),
+        )
+        .unwrap();
+        let edited = dir.path().join("edited");
+        let mut a = args(&avatar, edited.clone());
+        a.to = Some("tail up, head down".into());
+        a.generator = Some("edit".into());
+        a.config = Some(config);
+        run(a).unwrap();
+        assert_eq!(
+            std::fs::read_to_string(&said).unwrap(),
+            "tail up, head down"
+        );
+        assert!(edited.join("edited.png").is_file());
+        let report = read_json(&edited.join("report.json"));
+        assert_eq!(report["generator"]["name"], "edit");
+        let iou = report["target_iou"].as_f64().unwrap();
+        assert!(iou >= 0.9, "edited target IoU {iou}");
     }
 }
