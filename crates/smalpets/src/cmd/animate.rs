@@ -15,6 +15,9 @@ use smalpets_smal::BodyModel;
 
 use super::body_model::SmalArg;
 use super::progress::Display;
+use smalpets_pipeline::events::Cancel;
+use smalpets_pipeline::generators::Generators;
+use smalpets_pipeline::mesh_out::{MeshFormat, write_mesh};
 use smalpets_pipeline::playback::{load_frames, plan_cameras, play};
 use smalpets_pipeline::sink::Sink;
 use smalpets_pipeline::stage::CameraMode;
@@ -26,8 +29,26 @@ pub struct Args {
     /// A library motion (`smalpets motions` lists them), a motion file (.toml), a pose
     /// sequence (.json/.npz, e.g. GART-style pose arrays) or a folder of OBJ/PLY meshes
     /// with the body's topology.
-    #[arg(long, value_name = "NAME|FILE|DIR")]
-    pub motion: String,
+    #[arg(
+        long,
+        value_name = "NAME|FILE|DIR",
+        required_unless_present = "video",
+        conflicts_with = "video"
+    )]
+    pub motion: Option<String>,
+    /// A video of a pet, turned into body meshes by your own video-to-mesh model
+    /// (FramePack + ActionMesh, ...): the --generator gets the video as {video}, the
+    /// avatar's body mesh (OBJ) as {mesh} and an empty folder as {outdir}, where it
+    /// writes one OBJ or PLY per frame with that mesh's topology; those frames play.
+    #[arg(long, value_name = "FILE", requires = "generator")]
+    pub video: Option<PathBuf>,
+    /// The generator of --video, by its name in the generators config (see `fit --generator`).
+    #[arg(long, value_name = "NAME", requires = "video")]
+    pub generator: Option<String>,
+    /// The generators config (TOML). Default: SMALPETS_CONFIG, else generators.toml in
+    /// the user's config folder (~/.config/smalpets/).
+    #[arg(long, requires = "generator", value_name = "FILE")]
+    pub config: Option<PathBuf>,
     /// Number of frames (default: one play; a looping motion repeats to fill 2 s).
     #[arg(long, value_name = "N")]
     pub frames: Option<usize>,
@@ -68,6 +89,44 @@ pub fn check_size(size: u32) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The body meshes the video-to-mesh generator `name` makes of `video` for `avatar`: its
+/// rest body written as `body.obj` in `dir`, the generator's frames in `dir/meshes/`.
+fn generated_meshes(
+    video: &Path,
+    name: &str,
+    config: Option<&Path>,
+    avatar: &Avatar,
+    dir: &Path,
+) -> anyhow::Result<PathBuf> {
+    if !video.is_file() {
+        bail!("{}: no such video file", video.display());
+    }
+    let video = std::path::absolute(video)
+        .map_err(|e| anyhow::anyhow!("{}: cannot resolve the path: {e}", video.display()))?;
+    let generator = Generators::load(config)?.get(name)?.clone();
+    let mesh = dir.join("body.obj");
+    write_mesh(&mesh, MeshFormat::Obj, &avatar.rest_verts, &avatar.faces)?;
+    let out = dir.join("meshes");
+    std::fs::create_dir(&out)
+        .map_err(|e| anyhow::anyhow!("cannot make the generator's folder: {e}"))?;
+    let show = Display::new(false, false);
+    generator.run(
+        &[
+            ("video", &video.to_string_lossy()),
+            ("mesh", &mesh.to_string_lossy()),
+            ("outdir", &out.to_string_lossy()),
+        ],
+        dir,
+        &|e| show.event(e),
+        &Cancel::new(),
+    )?;
+    let written = std::fs::read_dir(&out).map_or(0, |d| d.count());
+    if written == 0 {
+        bail!("generator `{name}` exited successfully but wrote no meshes into {{outdir}}");
+    }
+    Ok(out)
+}
+
 /// Checks a frame rate and frame count.
 pub fn check_rate(fps: f32, frames: Option<usize>) -> anyhow::Result<()> {
     if !(fps.is_finite() && (1.0..=120.0).contains(&fps)) {
@@ -85,7 +144,19 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     check_size(a.size)?;
     check_rate(a.fps, a.frames)?;
     let (avatar, model) = open_avatar(&a.avatar, &a.smal)?;
-    let frames = load_frames(&a.motion, &model, &avatar, a.fps, a.frames)?;
+    let scratch;
+    let motion = match (&a.motion, &a.video, &a.generator) {
+        (Some(m), _, _) => m.clone(),
+        (None, Some(video), Some(name)) => {
+            scratch = tempfile::tempdir()
+                .map_err(|e| anyhow::anyhow!("cannot make a folder for the generator: {e}"))?;
+            generated_meshes(video, name, a.config.as_deref(), &avatar, scratch.path())?
+                .to_string_lossy()
+                .into_owned()
+        }
+        _ => bail!("give --motion, or --video with --generator"),
+    };
+    let frames = load_frames(&motion, &model, &avatar, a.fps, a.frames)?;
     let mut driver = Driver::new(&model, &avatar)?;
     let cams = plan_cameras(a.camera, a.size, &model, &avatar, &frames)?;
     let mut sink = Sink::open(&a.output)?;
@@ -123,7 +194,10 @@ mod tests {
     fn args(avatar: &Path, motion: &str, output: PathBuf, frames: Option<usize>) -> Args {
         Args {
             avatar: avatar.to_path_buf(),
-            motion: motion.into(),
+            motion: Some(motion.into()),
+            video: None,
+            generator: None,
+            config: None,
             frames,
             fps: 12.0,
             camera: CameraMode::Fixed,
@@ -172,5 +246,45 @@ mod tests {
         );
         let e = run(args(&av, "walk", dir.path().join("x.avi"), Some(2))).unwrap_err();
         assert!(format!("{e:#}").contains("use .gif, .mp4"), "{e:#}");
+    }
+
+    #[test]
+    fn a_video_to_mesh_generator_drives_the_avatar_with_its_meshes() {
+        use image::AnimationDecoder;
+        let dir = tempfile::tempdir().unwrap();
+        let av = avatar_file(dir.path());
+        let video = dir.path().join("clip.mp4");
+        std::fs::write(&video, b"a video the stand-in does not read").unwrap();
+        // The stand-in writes three frames: the body mesh it was given, unchanged.
+        let config = dir.path().join("gen.toml");
+        std::fs::write(
+            &config,
+            "v2m = [\"sh\", \"-c\", \"for i in 0 1 2; do cp \\\"$1\\\" \\\"$2/frame_$i.obj\\\"; done\", \"sh\", \"{mesh}\", \"{outdir}\"]\nnothing = [\"true\", \"{video}\"]\n",
+        )
+        .unwrap();
+        let gif = dir.path().join("v.gif");
+        let mut a = args(&av, "walk", gif.clone(), None);
+        a.motion = None;
+        a.video = Some(video.clone());
+        a.generator = Some("v2m".into());
+        a.config = Some(config.clone());
+        run(a).unwrap();
+        let frames =
+            image::codecs::gif::GifDecoder::new(std::io::Cursor::new(std::fs::read(&gif).unwrap()))
+                .unwrap()
+                .into_frames()
+                .collect_frames()
+                .unwrap();
+        assert_eq!(frames.len(), 3);
+        let mut a = args(&av, "walk", dir.path().join("n.gif"), None);
+        a.motion = None;
+        a.video = Some(video);
+        a.generator = Some("nothing".into());
+        a.config = Some(config);
+        let e = format!("{:#}", run(a).unwrap_err());
+        assert!(
+            e.contains("`nothing` exited successfully but wrote no meshes"),
+            "{e}"
+        );
     }
 }

@@ -122,7 +122,10 @@ pub fn fit_demo_dog(
 pub fn walk_gif(dir: &Path) -> anyhow::Result<()> {
     super::animate::run(super::animate::Args {
         avatar: dir.join("avatar").join("avatar.safetensors"),
-        motion: "walk".into(),
+        motion: Some("walk".into()),
+        video: None,
+        generator: None,
+        config: None,
         frames: None,
         fps: 24.0,
         camera: smalpets_pipeline::stage::CameraMode::Auto,
