@@ -39,6 +39,10 @@ impl NodePose {
     }
 }
 
+/// Reads the glTF at `path` in named steps: refuse what would exhaust memory, import,
+/// check the accessors, count what it holds ([`stats_of`]), pose its nodes (rest or
+/// animated: [`node_poses`]) and flatten every mesh instance into one mesh
+/// ([`flatten`]).
 pub(super) fn load(
     path: &Path,
     opts: &ImportOptions,
@@ -49,8 +53,16 @@ pub(super) fn load(
         source,
     })?;
     gltf_guards::check_accessors(&doc, &buffers, path)?;
-    let get = data(&buffers);
+    let mut stats = stats_of(&doc, &buffers);
+    let poses = node_poses(&doc, &buffers, opts, path)?;
+    let mut mesh = flatten(&doc, &buffers, &images, &poses, path)?;
+    whiten_black_vertex_coloured(&mut mesh);
+    stats.count_mesh(&mesh);
+    Ok((AssetContent::Mesh(mesh), stats))
+}
 
+/// What the file holds: meshes, nodes, skins, animations.
+fn stats_of(doc: &::gltf::Document, buffers: &[::gltf::buffer::Data]) -> AssetStats {
     let mut stats = AssetStats::new(AssetFormat::Gltf);
     stats.meshes = doc.meshes().count();
     stats.nodes = doc.nodes().count();
@@ -65,10 +77,20 @@ pub(super) fn load(
         .animations()
         .map(|a| AnimationInfo {
             name: animation_name(&a),
-            duration_secs: animation_duration(&a, &buffers),
+            duration_secs: animation_duration(&a, buffers),
         })
         .collect();
+    stats
+}
 
+/// Every node's local transform: its rest TRS, or the chosen animation sampled at
+/// `opts.frame / 30` s.
+fn node_poses(
+    doc: &::gltf::Document,
+    buffers: &[::gltf::buffer::Data],
+    opts: &ImportOptions,
+    path: &Path,
+) -> Result<Vec<NodePose>, ViewsError> {
     let mut poses: Vec<NodePose> = doc
         .nodes()
         .map(|n| {
@@ -82,7 +104,7 @@ pub(super) fn load(
         })
         .collect();
     if let Some(frame) = opts.frame {
-        let anim = pick_animation(&doc, opts.animation.as_deref()).ok_or_else(|| {
+        let anim = pick_animation(doc, opts.animation.as_deref()).ok_or_else(|| {
             ViewsError::malformed(
                 path,
                 match &opts.animation {
@@ -93,18 +115,30 @@ pub(super) fn load(
                 },
             )
         })?;
-        let dur = animation_duration(&anim, &buffers);
+        let dur = animation_duration(&anim, buffers);
         let t = frame as f32 / ANIMATION_FPS;
         let t = if dur > 0.0 { t % dur } else { 0.0 };
         for ch in anim.channels() {
-            sample_channel(&ch, t, &buffers, &mut poses[ch.target().node().index()]);
+            sample_channel(&ch, t, buffers, &mut poses[ch.target().node().index()]);
         }
     }
+    Ok(poses)
+}
 
-    let world = world_matrices(&doc, &poses);
+/// Every mesh instance of the scene in world space, in one mesh: skinned meshes through
+/// their joints, the others through their node's world matrix.
+fn flatten(
+    doc: &::gltf::Document,
+    buffers: &[::gltf::buffer::Data],
+    images: &[::gltf::image::Data],
+    poses: &[NodePose],
+    path: &Path,
+) -> Result<Mesh, ViewsError> {
+    let get = data(buffers);
+    let world = world_matrices(doc, poses);
     let mut mesh = Mesh::default();
     let mut materials = MaterialTable::default();
-    for node in scene_nodes(&doc) {
+    for node in scene_nodes(doc) {
         let Some(gmesh) = node.mesh() else { continue };
         let joint_mats: Option<Vec<Mat4>> = node.skin().map(|skin| {
             let reader = skin.reader(&get);
@@ -123,7 +157,7 @@ pub(super) fn load(
             .or_else(|| gmesh.weights().map(<[f32]>::to_vec))
             .unwrap_or_default();
         for gprim in gmesh.primitives() {
-            let Some(tris) = triangles_of(&gprim, &buffers) else {
+            let Some(tris) = triangles_of(&gprim, buffers) else {
                 continue;
             };
             let reader = gprim.reader(&get);
@@ -156,29 +190,8 @@ pub(super) fn load(
                 }
             }
             let gmat = gprim.material();
-            let material = materials.index(&gmat, &images, &mut mesh, path)?;
-            let base = gmat.pbr_metallic_roughness().base_color_texture();
-            let uvs = base.as_ref().and_then(|info| {
-                let tt = info.texture_transform();
-                let set = tt
-                    .as_ref()
-                    .and_then(|t| t.tex_coord())
-                    .unwrap_or(info.tex_coord());
-                let uvs = reader.read_tex_coords(set)?.into_f32().map(Vec2::from);
-                Some(match tt {
-                    Some(t) => {
-                        let (o, s, r) =
-                            (Vec2::from(t.offset()), Vec2::from(t.scale()), t.rotation());
-                        let (sin, cos) = r.sin_cos();
-                        uvs.map(|uv| {
-                            let v = uv * s;
-                            Vec2::new(cos * v.x - sin * v.y, sin * v.x + cos * v.y) + o
-                        })
-                        .collect()
-                    }
-                    None => uvs.collect(),
-                })
-            });
+            let material = materials.index(&gmat, images, &mut mesh, path)?;
+            let uvs = base_colour_uvs(&gmat, &reader);
             let colors: Option<Vec<Vec4>> = reader
                 .read_colors(0)
                 .map(|c| c.into_rgba_f32().map(Vec4::from).collect());
@@ -192,9 +205,36 @@ pub(super) fn load(
         }
     }
     mesh.materials = materials.materials;
-    whiten_black_vertex_coloured(&mut mesh);
-    stats.count_mesh(&mesh);
-    Ok((AssetContent::Mesh(mesh), stats))
+    Ok(mesh)
+}
+
+/// The UVs of a primitive's base colour texture, `KHR_texture_transform` baked in.
+fn base_colour_uvs<'a, 's, F>(
+    gmat: &::gltf::Material<'a>,
+    reader: &::gltf::mesh::Reader<'a, 's, F>,
+) -> Option<Vec<Vec2>>
+where
+    F: Clone + Fn(::gltf::Buffer<'a>) -> Option<&'s [u8]>,
+{
+    let info = gmat.pbr_metallic_roughness().base_color_texture()?;
+    let tt = info.texture_transform();
+    let set = tt
+        .as_ref()
+        .and_then(|t| t.tex_coord())
+        .unwrap_or(info.tex_coord());
+    let uvs = reader.read_tex_coords(set)?.into_f32().map(Vec2::from);
+    Some(match tt {
+        Some(t) => {
+            let (o, s, r) = (Vec2::from(t.offset()), Vec2::from(t.scale()), t.rotation());
+            let (sin, cos) = r.sin_cos();
+            uvs.map(|uv| {
+                let v = uv * s;
+                Vec2::new(cos * v.x - sin * v.y, sin * v.x + cos * v.y) + o
+            })
+            .collect()
+        }
+        None => uvs.collect(),
+    })
 }
 
 /// Some exporters (the three.js horse) store the colour only in COLOR_0 and leave a
