@@ -38,7 +38,7 @@ pub enum Command {
     Views(crate::cmd::views::Args),
     /// Fit an animatable avatar to an asset or a views folder (registration, Stage I, Stage II, skinning).
     Fit(crate::cmd::fit::Args),
-    /// Fit many avatars from a manifest (CSV or JSONL), each into OUT/<id>/: re-runs skip
+    /// Fit many avatars from a manifest (CSV or JSONL), each into OUT/ID/: re-runs skip
     /// what is done, failures are recorded and the batch goes on, --shard I/N (or a Slurm
     /// array, a Kubernetes Indexed Job) splits it across machines.
     Batch(crate::cmd::batch::Args),

@@ -36,7 +36,7 @@ pub struct Args {
     /// flags; `options` holds `--option` overrides, `;`-separated in CSV). Relative
     /// paths are read from the manifest's folder.
     pub manifest: PathBuf,
-    /// Output folder: each item goes to OUT/<id>/.
+    /// Output folder: each item goes to OUT/ID/.
     #[arg(short, long, value_name = "DIR")]
     pub output: PathBuf,
     /// Take shard I of N (1-based) of the manifest's items, chosen by a fixed hash of
