@@ -225,7 +225,10 @@ pub enum BodyStart {
     Known(BodyParams),
 }
 
-/// [`fit`], starting from what `start` says of the body.
+/// [`fit`], starting from what `start` says of the body, in named steps: register the
+/// body (or take the checkpoint's), set up or restore the run ([`Run::new`],
+/// [`Run::initial_state`]), Stage I ([`Run::stage1`]), Stage II ([`Run::stage2`]), then
+/// draw the body onto the coat and measure the result ([`Run::finish`]).
 pub fn fit_from(
     model: &BodyModel,
     data: &TrainData,
@@ -264,129 +267,11 @@ pub fn fit_from(
         gaussians: 0,
         heldout_psnr: None,
     }))?;
-
-    let eval_opts = RenderOptions {
-        background: [1.0; 3],
-        ..Default::default()
-    };
-    let mut photo = PhotoStep::default();
-    let mut body = Body::new(
-        model,
-        registration.params.clone(),
-        &opts.lr,
-        &opts.pose_subset,
-        family,
-    )?;
-    body.learn_shape = !matches!(start, BodyStart::Known(_));
-    let save = |body: &Body<'_>,
-                state: StageState,
-                next_iter: usize,
-                curve: &[CurvePoint],
-                seconds: f32| {
-        let Some(spec) = checkpoint else {
-            return Ok(());
-        };
-        save_checkpoint(
-            spec,
-            &Checkpoint {
-                options: opts.clone(),
-                family: family.map(str::to_string),
-                registration: registration.clone(),
-                body_params: body.params.clone(),
-                body_adam: body.optimizer().clone(),
-                state,
-                next_iter,
-                curve: curve.to_vec(),
-                seconds,
-            },
-        )
-    };
-    let due =
-        |it: usize| checkpoint.is_some_and(|c| c.every > 0 && it > 0 && it.is_multiple_of(c.every));
-
-    let (mut state, mut start, mut curve, mut before) = match resumed {
-        Some(c) => {
-            body.restore(c.body_params, c.body_adam);
-            (c.state, c.next_iter, c.curve, c.seconds)
-        }
-        None => {
-            let verts = body.forward()?.to_vec();
-            let cloud = stage1::BoundCloud::init(
-                &model.faces,
-                &verts,
-                opts.gaussians_per_face,
-                opts.sh_degree,
-                data,
-                &mut seeded(opts.seed),
-            );
-            let adam = stage1::bound_adam(&cloud, opts);
-            (StageState::One { cloud, adam }, 0, Vec::new(), 0.0)
-        }
-    };
-
-    // Stage I.
-    let learn_body = body.learn_shape && opts.weights.body_mask > 0.0;
-    let mut outline =
-        learn_body.then(|| OutlineTerm::new(data, opts.registration.body_fit.fine_size));
-    if let StageState::One { cloud, adam } = &mut state {
-        let t0 = Instant::now();
-        for it in start..opts.stage1_iters {
-            if due(it) {
-                let s = StageState::One {
-                    cloud: cloud.clone(),
-                    adam: adam.clone(),
-                };
-                save(&body, s, it, &curve, before + t0.elapsed().as_secs_f32())?;
-            }
-            let mut rng = iter_rng(opts.seed, 1, it);
-            let view = data.train[rng.random_range(0..data.train.len())];
-            let render = train_render_opts(it, opts, &mut rng);
-            let log = stage1::step(
-                &mut body,
-                cloud,
-                adam,
-                &mut photo,
-                data,
-                view,
-                &render,
-                opts,
-                outline.as_mut(),
-            )?;
-            record(
-                &mut curve,
-                progress,
-                "stage1",
-                it,
-                opts.stage1_iters,
-                log.loss,
-                log.rgb,
-                cloud.len(),
-            )?;
-        }
-        let g1 = stage1::detach(&mut body, cloud)?;
-        let q1 = photo.evaluate(&g1, &data.test_views(), &eval_opts)?;
-        let report = StageReport {
-            iters: opts.stage1_iters,
-            seconds: before + t0.elapsed().as_secs_f32(),
-            gaussians: g1.len(),
-            heldout: q1,
-            curve: std::mem::take(&mut curve),
-        };
-        proceed(progress(Progress {
-            stage: "stage1",
-            iter: opts.stage1_iters,
-            total: opts.stage1_iters,
-            loss: report.curve.last().map_or(0.0, |c| c.loss),
-            gaussians: g1.len(),
-            heldout_psnr: Some(q1.psnr),
-        }))?;
-        body.scale_pose_lr(opts.lr.pose_stage2_factor);
-        state = StageState::Two {
-            cloud: Box::new(stage2::FreeCloud::new(g1.clone(), opts)),
-            stage1_gaussians: g1,
-            stage1_report: report,
-        };
-        (start, before) = (0, 0.0);
+    let mut run = Run::new(model, data, opts, family, start, checkpoint, registration)?;
+    let (mut state, mut from, mut curve, mut before) = run.initial_state(resumed)?;
+    if let StageState::One { cloud, adam } = state {
+        state = run.stage1(cloud, adam, from, before, &mut curve, progress)?;
+        (from, before) = (0, 0.0);
     }
     let StageState::Two {
         cloud: free,
@@ -396,96 +281,331 @@ pub fn fit_from(
     else {
         unreachable!("Stage I always hands over to Stage II")
     };
+    let stage2 = run.stage2(
+        *free,
+        &g1,
+        &stage1_report,
+        from,
+        before,
+        &mut curve,
+        progress,
+    )?;
+    run.finish(g1, stage1_report, stage2, curve, progress)
+}
 
-    let mut free = *free;
+/// What Stage II hands to [`Run::finish`]: its Gaussians, seconds and last loss.
+struct Stage2Done {
+    gaussians: Gaussians,
+    seconds: f32,
+    last_loss: f32,
+}
 
-    // Stage II.
-    let t1 = Instant::now();
-    let mut last_loss = 0.0;
-    for it in start..opts.stage2_iters {
-        if due(it) {
-            let s = StageState::Two {
-                cloud: Box::new(free.clone()),
-                stage1_gaussians: g1.clone(),
-                stage1_report: stage1_report.clone(),
-            };
-            save(&body, s, it, &curve, before + t1.elapsed().as_secs_f32())?;
-        }
-        let mut rng = iter_rng(opts.seed, 2, it);
-        let view = data.train[rng.random_range(0..data.train.len())];
-        let render = train_render_opts(opts.stage1_iters + it, opts, &mut rng);
-        let log = stage2::step(
-            it,
-            &mut body,
-            &mut free,
-            &mut photo,
+/// One fit's shared state across its steps.
+struct Run<'a> {
+    model: &'a BodyModel,
+    data: &'a TrainData,
+    opts: &'a FitOptions,
+    family: Option<&'a str>,
+    checkpoint: Option<&'a CheckpointSpec>,
+    registration: Registration,
+    body: Body<'a>,
+    photo: PhotoStep,
+    /// The body's outline term (a body learning its shape against the masks).
+    outline: Option<OutlineTerm>,
+    eval_opts: RenderOptions,
+}
+
+impl<'a> Run<'a> {
+    fn new(
+        model: &'a BodyModel,
+        data: &'a TrainData,
+        opts: &'a FitOptions,
+        family: Option<&'a str>,
+        start: &BodyStart,
+        checkpoint: Option<&'a CheckpointSpec>,
+        registration: Registration,
+    ) -> Result<Self, crate::FitError> {
+        let mut body = Body::new(
+            model,
+            registration.params.clone(),
+            &opts.lr,
+            &opts.pose_subset,
+            family,
+        )?;
+        body.learn_shape = !matches!(start, BodyStart::Known(_));
+        let learn_body = body.learn_shape && opts.weights.body_mask > 0.0;
+        let outline =
+            learn_body.then(|| OutlineTerm::new(data, opts.registration.body_fit.fine_size));
+        Ok(Self {
+            model,
             data,
-            view,
-            &render,
             opts,
-            &mut rng,
-            outline.as_mut(),
-        )?;
-        last_loss = log.loss;
-        record(
-            &mut curve,
-            progress,
-            "stage2",
-            it,
-            opts.stage2_iters,
-            log.loss,
-            log.rgb,
-            free.g.len(),
-        )?;
-    }
-    let mut g2 = free.into_gaussians();
-    let stage2_seconds = before + t1.elapsed().as_secs_f32();
-    // A body given as known (the photo path's) stays as given, as it did in both stages;
-    // the coat is held near the body either way, before it is measured.
-    let mut params = body.params.clone();
-    let rounds = if body.learn_shape { opts.hug.iters } else { 0 };
-    let hug_opts = crate::hug::HugOptions {
-        iters: rounds,
-        ..opts.hug
-    };
-    let mut hug = crate::hug::hug(model, &mut params, &g2, &hug_opts)?;
-    let verts = smalpets_smal::Lbs::new()
-        .forward(model, &params)?
-        .verts
-        .clone();
-    hug.held_in = crate::hug::hold_in(&verts, &model.faces, &mut g2, opts.hug.hold);
-    let unseen = crate::unseen::recolour_unseen(&mut g2, data, eval_opts.eps2d)?;
-    let q2 = photo.evaluate(&g2, &data.test_views(), &eval_opts)?;
-    proceed(progress(Progress {
-        stage: "stage2",
-        iter: opts.stage2_iters,
-        total: opts.stage2_iters,
-        loss: last_loss,
-        gaussians: g2.len(),
-        heldout_psnr: Some(q2.psnr),
-    }))?;
-    let stage2_report = StageReport {
-        iters: opts.stage2_iters,
-        seconds: stage2_seconds,
-        gaussians: g2.len(),
-        heldout: q2,
-        curve,
-    };
-    let final_body_iou = silhouette_iou(model, &verts, data);
-    Ok(FitOutcome {
-        params,
-        verts,
-        stage1: g1,
-        stage2: g2,
-        report: FitReport {
+            family,
+            checkpoint,
             registration,
-            stage1: stage1_report,
-            stage2: stage2_report,
-            hug,
-            final_body_iou,
-            unseen,
-        },
-    })
+            body,
+            photo: PhotoStep::default(),
+            outline,
+            eval_opts: RenderOptions {
+                background: [1.0; 3],
+                ..Default::default()
+            },
+        })
+    }
+
+    /// Where training starts: the checkpoint's stage, iteration, curve and seconds, or
+    /// Stage I's cloud bound to the registered body at iteration 0.
+    fn initial_state(
+        &mut self,
+        resumed: Option<Checkpoint>,
+    ) -> Result<(StageState, usize, Vec<CurvePoint>, f32), crate::FitError> {
+        Ok(match resumed {
+            Some(c) => {
+                self.body.restore(c.body_params, c.body_adam);
+                (c.state, c.next_iter, c.curve, c.seconds)
+            }
+            None => {
+                let verts = self.body.forward()?.to_vec();
+                let cloud = stage1::BoundCloud::init(
+                    &self.model.faces,
+                    &verts,
+                    self.opts.gaussians_per_face,
+                    self.opts.sh_degree,
+                    self.data,
+                    &mut seeded(self.opts.seed),
+                );
+                let adam = stage1::bound_adam(&cloud, self.opts);
+                (StageState::One { cloud, adam }, 0, Vec::new(), 0.0)
+            }
+        })
+    }
+
+    /// Whether a checkpoint is due before iteration `it`.
+    fn due(&self, it: usize) -> bool {
+        self.checkpoint
+            .is_some_and(|c| c.every > 0 && it > 0 && it.is_multiple_of(c.every))
+    }
+
+    /// Saves the run's state before iteration `next_iter` of `state`'s stage.
+    fn save(
+        &self,
+        state: StageState,
+        next_iter: usize,
+        curve: &[CurvePoint],
+        seconds: f32,
+    ) -> Result<(), crate::FitError> {
+        let Some(spec) = self.checkpoint else {
+            return Ok(());
+        };
+        save_checkpoint(
+            spec,
+            &Checkpoint {
+                options: self.opts.clone(),
+                family: self.family.map(str::to_string),
+                registration: self.registration.clone(),
+                body_params: self.body.params.clone(),
+                body_adam: self.body.optimizer().clone(),
+                state,
+                next_iter,
+                curve: curve.to_vec(),
+                seconds,
+            },
+        )
+    }
+
+    /// Stage I from iteration `from`: the Gaussians bound to the body's faces, the body
+    /// learning with them. Hands over Stage II's state.
+    fn stage1(
+        &mut self,
+        mut cloud: stage1::BoundCloud,
+        mut adam: smalpets_core::adam::Adam,
+        from: usize,
+        before: f32,
+        curve: &mut Vec<CurvePoint>,
+        progress: &mut dyn FnMut(Progress) -> ControlFlow<()>,
+    ) -> Result<StageState, crate::FitError> {
+        let opts = self.opts;
+        let t0 = Instant::now();
+        for it in from..opts.stage1_iters {
+            if self.due(it) {
+                let s = StageState::One {
+                    cloud: cloud.clone(),
+                    adam: adam.clone(),
+                };
+                self.save(s, it, curve, before + t0.elapsed().as_secs_f32())?;
+            }
+            let mut rng = iter_rng(opts.seed, 1, it);
+            let view = self.data.train[rng.random_range(0..self.data.train.len())];
+            let render = train_render_opts(it, opts, &mut rng);
+            let log = stage1::step(
+                &mut self.body,
+                &mut cloud,
+                &mut adam,
+                &mut self.photo,
+                self.data,
+                view,
+                &render,
+                opts,
+                self.outline.as_mut(),
+            )?;
+            record(
+                curve,
+                progress,
+                "stage1",
+                it,
+                opts.stage1_iters,
+                log.loss,
+                log.rgb,
+                cloud.len(),
+            )?;
+        }
+        let g1 = stage1::detach(&mut self.body, &cloud)?;
+        let q1 = self
+            .photo
+            .evaluate(&g1, &self.data.test_views(), &self.eval_opts)?;
+        let report = StageReport {
+            iters: opts.stage1_iters,
+            seconds: before + t0.elapsed().as_secs_f32(),
+            gaussians: g1.len(),
+            heldout: q1,
+            curve: std::mem::take(curve),
+        };
+        proceed(progress(Progress {
+            stage: "stage1",
+            iter: opts.stage1_iters,
+            total: opts.stage1_iters,
+            loss: report.curve.last().map_or(0.0, |c| c.loss),
+            gaussians: g1.len(),
+            heldout_psnr: Some(q1.psnr),
+        }))?;
+        self.body.scale_pose_lr(opts.lr.pose_stage2_factor);
+        Ok(StageState::Two {
+            cloud: Box::new(stage2::FreeCloud::new(g1.clone(), opts)),
+            stage1_gaussians: g1,
+            stage1_report: report,
+        })
+    }
+
+    /// Stage II from iteration `from`: the Gaussians free, densified, pruned.
+    fn stage2(
+        &mut self,
+        mut free: stage2::FreeCloud,
+        g1: &Gaussians,
+        stage1_report: &StageReport,
+        from: usize,
+        before: f32,
+        curve: &mut Vec<CurvePoint>,
+        progress: &mut dyn FnMut(Progress) -> ControlFlow<()>,
+    ) -> Result<Stage2Done, crate::FitError> {
+        let opts = self.opts;
+        let t1 = Instant::now();
+        let mut last_loss = 0.0;
+        for it in from..opts.stage2_iters {
+            if self.due(it) {
+                let s = StageState::Two {
+                    cloud: Box::new(free.clone()),
+                    stage1_gaussians: g1.clone(),
+                    stage1_report: stage1_report.clone(),
+                };
+                self.save(s, it, curve, before + t1.elapsed().as_secs_f32())?;
+            }
+            let mut rng = iter_rng(opts.seed, 2, it);
+            let view = self.data.train[rng.random_range(0..self.data.train.len())];
+            let render = train_render_opts(opts.stage1_iters + it, opts, &mut rng);
+            let log = stage2::step(
+                it,
+                &mut self.body,
+                &mut free,
+                &mut self.photo,
+                self.data,
+                view,
+                &render,
+                opts,
+                &mut rng,
+                self.outline.as_mut(),
+            )?;
+            last_loss = log.loss;
+            record(
+                curve,
+                progress,
+                "stage2",
+                it,
+                opts.stage2_iters,
+                log.loss,
+                log.rgb,
+                free.g.len(),
+            )?;
+        }
+        Ok(Stage2Done {
+            gaussians: free.into_gaussians(),
+            seconds: before + t1.elapsed().as_secs_f32(),
+            last_loss,
+        })
+    }
+
+    /// The body drawn onto the coat (a body given as known, the photo path's, stays as
+    /// given, as it did in both stages), the coat held near the body, the Gaussians no
+    /// view showed recoloured, and the result measured.
+    fn finish(
+        self,
+        g1: Gaussians,
+        stage1_report: StageReport,
+        stage2: Stage2Done,
+        curve: Vec<CurvePoint>,
+        progress: &mut dyn FnMut(Progress) -> ControlFlow<()>,
+    ) -> Result<FitOutcome, crate::FitError> {
+        let (model, data, opts) = (self.model, self.data, self.opts);
+        let mut g2 = stage2.gaussians;
+        let mut params = self.body.params.clone();
+        let rounds = if self.body.learn_shape {
+            opts.hug.iters
+        } else {
+            0
+        };
+        let hug_opts = crate::hug::HugOptions {
+            iters: rounds,
+            ..opts.hug
+        };
+        let mut hug = crate::hug::hug(model, &mut params, &g2, &hug_opts)?;
+        let verts = smalpets_smal::Lbs::new()
+            .forward(model, &params)?
+            .verts
+            .clone();
+        hug.held_in = crate::hug::hold_in(&verts, &model.faces, &mut g2, opts.hug.hold);
+        let unseen = crate::unseen::recolour_unseen(&mut g2, data, self.eval_opts.eps2d)?;
+        let mut photo = self.photo;
+        let q2 = photo.evaluate(&g2, &data.test_views(), &self.eval_opts)?;
+        proceed(progress(Progress {
+            stage: "stage2",
+            iter: opts.stage2_iters,
+            total: opts.stage2_iters,
+            loss: stage2.last_loss,
+            gaussians: g2.len(),
+            heldout_psnr: Some(q2.psnr),
+        }))?;
+        let stage2_report = StageReport {
+            iters: opts.stage2_iters,
+            seconds: stage2.seconds,
+            gaussians: g2.len(),
+            heldout: q2,
+            curve,
+        };
+        let final_body_iou = silhouette_iou(model, &verts, data);
+        Ok(FitOutcome {
+            params,
+            verts,
+            stage1: g1,
+            stage2: g2,
+            report: FitReport {
+                registration: self.registration,
+                stage1: stage1_report,
+                stage2: stage2_report,
+                hug,
+                final_body_iou,
+                unseen,
+            },
+        })
+    }
 }
 
 /// Every `CURVE_EVERY` iterations: a loss-curve point and a progress event.
