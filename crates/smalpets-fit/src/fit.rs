@@ -226,9 +226,9 @@ pub enum BodyStart {
 }
 
 /// [`fit`], starting from what `start` says of the body, in named steps: register the
-/// body (or take the checkpoint's), set up or restore the run ([`Run::new`],
-/// [`Run::initial_state`]), Stage I ([`Run::stage1`]), Stage II ([`Run::stage2`]), then
-/// draw the body onto the coat and measure the result ([`Run::finish`]).
+/// body (or take the checkpoint's), set up or restore the run (`Run::new`,
+/// `Run::initial_state`), Stage I (`Run::stage1`), Stage II (`Run::stage2`), then draw
+/// the body onto the coat and measure the result (`Run::finish`).
 pub fn fit_from(
     model: &BodyModel,
     data: &TrainData,
