@@ -71,3 +71,14 @@ macro_rules! needs_shared {
 pub fn checkers_required() -> bool {
     std::env::var("SMALPETS_REQUIRE_CHECKERS").is_ok_and(|v| v == "1")
 }
+
+/// An environment holding only `pairs`, for tests of code that reads its environment
+/// through a function (the batch's scheduler indexes, the generators' config folder).
+pub fn fake_env(pairs: &'static [(&'static str, &'static str)]) -> impl Fn(&str) -> Option<String> {
+    move |k| {
+        pairs
+            .iter()
+            .find(|(n, _)| *n == k)
+            .map(|(_, v)| v.to_string())
+    }
+}

@@ -397,14 +397,7 @@ mod tests {
 
     #[test]
     fn the_config_is_found_by_flag_environment_or_user_folder() {
-        let env = |pairs: &'static [(&'static str, &'static str)]| {
-            move |k: &str| {
-                pairs
-                    .iter()
-                    .find(|(n, _)| *n == k)
-                    .map(|(_, v)| v.to_string())
-            }
-        };
+        let env = smalpets_core::testdata::fake_env;
         assert_eq!(
             default_config(env(&[("SMALPETS_CONFIG", "/c/g.toml"), ("HOME", "/h")])),
             Some(PathBuf::from("/c/g.toml"))

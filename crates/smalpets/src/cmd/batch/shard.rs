@@ -145,14 +145,7 @@ mod tests {
 
     #[test]
     fn shards_come_from_flags_or_the_schedulers_environment() {
-        let env = |pairs: &'static [(&'static str, &'static str)]| {
-            move |k: &str| {
-                pairs
-                    .iter()
-                    .find(|(n, _)| *n == k)
-                    .map(|(_, v)| v.to_string())
-            }
-        };
+        let env = smalpets_core::testdata::fake_env;
         let s = |i, n| Shard::new(i, n).unwrap();
         assert_eq!("2/3".parse::<Shard>().unwrap(), s(2, 3));
         assert!("0/3".parse::<Shard>().is_err());
