@@ -59,6 +59,9 @@ pub enum Command {
     /// Track a pet video (a folder of frames, or a video through ffmpeg) with an avatar's
     /// body: a motion any avatar can play, and the frames with the fit over them.
     Track(crate::cmd::track::Args),
+    /// Look at, pose and play avatars in the browser: a local web viewer (orbit, joint
+    /// sliders, motions, downloads), bound to 127.0.0.1.
+    Serve(crate::cmd::serve::Args),
     /// Render an avatar: a still picture or a turntable.
     Render(crate::cmd::render::Args),
     /// List and install the learned models (the salient-object segmenter of `fit --image`).

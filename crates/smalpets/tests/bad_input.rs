@@ -753,6 +753,54 @@ fn export_rejects_bad_arguments() {
         None,
     );
     assert_eq!(std::fs::read_dir(c.path("full")).unwrap().count(), 1);
+    let html = c.path("pet.html");
+    c.fails(
+        &[
+            "export",
+            "a.safetensors",
+            "--format",
+            "html",
+            "--motion",
+            "walk",
+            "--motion",
+            "moonwalk",
+            "-o",
+            "pet.html",
+        ],
+        &["moonwalk"],
+        Some(&html),
+    );
+}
+
+#[test]
+fn serve_rejects_bad_avatars_and_busy_ports() {
+    let c = Case::new();
+    small_avatar(&c, "a.safetensors", false);
+    c.write("junk.safetensors", b"not an avatar");
+    c.fails(
+        &["serve", "missing.safetensors", "--port", "0"],
+        &["missing.safetensors"],
+        None,
+    );
+    c.fails(
+        &["serve", "a.safetensors", "junk.safetensors", "--port", "0"],
+        &["junk.safetensors"],
+        None,
+    );
+    small_avatar(&c, "foreign.safetensors", true);
+    c.fails(
+        &["serve", "foreign.safetensors", "--port", "0"],
+        &["foreign.safetensors"],
+        None,
+    );
+    // A port another program holds.
+    let busy = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = busy.local_addr().unwrap().port().to_string();
+    c.fails(
+        &["serve", "a.safetensors", "--port", &port],
+        &["cannot listen", &port],
+        None,
+    );
 }
 
 /// A small avatar on the built-in body (Gaussians sampled on its surface), saved in

@@ -25,7 +25,9 @@ pub struct Args {
     /// viewers), `splat` (antimatter15 .splat), `rigged-glb` (glTF 2.0 body with the
     /// SMAL skeleton, skin weights, vertex colours baked from the Gaussians and the
     /// motions as animations, for Blender and three.js) or `splat-glb` (glTF with
-    /// KHR_gaussian_splatting).
+    /// KHR_gaussian_splatting) or `html` (one self-contained page with the browser
+    /// viewer, the avatar and its motions: every library motion unless --motion names
+    /// some; it opens from disk, with no server and no network).
     #[arg(long, value_name = "FORMAT")]
     pub format: String,
     /// A library motion (`smalpets motions` lists them) or a motion file (.toml, or a
@@ -56,6 +58,7 @@ enum Format {
     Cloud(CloudFormat),
     RiggedGlb,
     SplatGlb,
+    Html,
 }
 
 impl Format {
@@ -65,7 +68,10 @@ impl Format {
             "splat" => Format::Cloud(CloudFormat::Splat),
             "rigged-glb" => Format::RiggedGlb,
             "splat-glb" => Format::SplatGlb,
-            _ => bail!("unknown export format `{s}` (choose ply, splat, rigged-glb or splat-glb)"),
+            "html" => Format::Html,
+            _ => bail!(
+                "unknown export format `{s}` (choose ply, splat, rigged-glb, splat-glb or html)"
+            ),
         })
     }
 }
@@ -80,9 +86,9 @@ fn check_args(a: &Args, format: Format) -> anyhow::Result<()> {
     {
         bail!("--frames {n} is out of range (1 to 10000)");
     }
-    if a.motion.len() > 1 && format != Format::RiggedGlb {
+    if a.motion.len() > 1 && !matches!(format, Format::RiggedGlb | Format::Html) {
         bail!(
-            "--motion was given {} times, but only rigged-glb holds several motions (export the others one at a time)",
+            "--motion was given {} times, but only rigged-glb and html hold several motions (export the others one at a time)",
             a.motion.len()
         );
     }
@@ -113,6 +119,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         return Ok(());
     }
     let (avatar, model) = open_avatar(&a.avatar, &a.smal)?;
+    if format == Format::Html {
+        return html(&a, &model, &avatar);
+    }
     let clips = a
         .motion
         .iter()
@@ -152,7 +161,34 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             write(out, &rigged_glb(&model, &avatar, &clips)?)?;
             eprintln!("wrote {} ({} animation clips)", out.display(), clips.len());
         }
+        Format::Html => unreachable!("written above"),
     }
+    Ok(())
+}
+
+/// The one-file viewer page of `avatar` with the motions asked for (the library's by
+/// default).
+fn html(a: &Args, model: &BodyModel, avatar: &Avatar) -> anyhow::Result<()> {
+    smalpets_core::atomic::check_writable(&a.output)?;
+    let motions = if a.motion.is_empty() {
+        motion::library()
+    } else {
+        a.motion
+            .iter()
+            .map(|m| motion::resolve(m))
+            .collect::<Result<Vec<_>, _>>()?
+    };
+    let name = super::serve::display_name(&a.avatar);
+    let payload = smalpets_viewer::payload::build(model, avatar, &motions, &name)?;
+    let page = smalpets_viewer::page::standalone(&payload, &format!("{name} · smalpets"));
+    write(&a.output, page.as_bytes())?;
+    eprintln!(
+        "wrote {} ({:.1} MB: {} Gaussians, {} motions)",
+        a.output.display(),
+        page.len() as f64 / 1e6,
+        avatar.gaussians.len(),
+        motions.len()
+    );
     Ok(())
 }
 

@@ -16,6 +16,7 @@ pub mod pose;
 pub mod progress;
 pub mod render;
 pub mod repose;
+pub mod serve;
 pub mod track;
 pub mod views;
 
@@ -37,6 +38,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Render(a) => render::run(a),
         Command::Repose(a) => repose::run(a),
         Command::Track(a) => track::run(a),
+        Command::Serve(a) => serve::run(a),
         Command::Models(c) => models::run(c),
         Command::Bench(c) => bench::run(c),
     }
