@@ -226,7 +226,7 @@ void main() {
   function tick(now) {
     const dt = (now - last) / 1000;
     last = now;
-    if (S.playing && S.motion >= 0) {
+    if (S.header && S.playing && S.motion >= 0) {
       S.t += dt * S.speed;
       const m = S.header.motions[S.motion], len = m.frames / S.header.fps;
       if (!m.loop && S.t > len) { S.t = len; S.playing = false; syncControls(); }
@@ -251,7 +251,8 @@ void main() {
 
   // ---- controls ----
   function syncControls() {
-    $('play').textContent = S.playing ? 'Pause' : 'Play';
+    $('play').textContent = S.playing && S.motion >= 0 ? 'Pause' : 'Play';
+    $('play').disabled = S.motion < 0;
   }
 
   function buildControls() {
@@ -424,22 +425,58 @@ void main() {
     }
   }
 
+  // ---- fitting an upload (served with --allow-fit) ----
+  async function fitUpload(file) {
+    const say = (t) => { $('fitmsg').textContent = t; };
+    $('upload').disabled = true;
+    try {
+      const r = await fetch(`/api/fits?name=${encodeURIComponent(file.name)}`, { method: 'POST', body: file });
+      if (!r.ok) throw new Error((await r.text()).trim());
+      const { job } = await r.json();
+      for (;;) {
+        await new Promise((ok) => setTimeout(ok, 500));
+        const j = await (await fetch(`/api/fits/${job}`)).json();
+        $('fitbar').value = j.total ? j.iter / j.total : 0;
+        say([j.step, j.stage, j.total ? `${j.iter}/${j.total}` : ''].filter(Boolean).join(' · '));
+        if (j.state === 'failed') throw new Error(j.message);
+        if (j.state === 'done') {
+          S.avatars = await (await fetch('/api/avatars')).json();
+          fillPicker(j.avatar);
+          say('done');
+          await load(j.avatar);
+          break;
+        }
+      }
+    } catch (err) {
+      say('the fit failed: ' + err.message);
+    } finally {
+      $('upload').disabled = false;
+    }
+  }
+  $('upload').addEventListener('change', () => { if ($('upload').files[0]) fitUpload($('upload').files[0]); });
+
+  function fillPicker(i) {
+    $('avatar').innerHTML = S.avatars.map((a, k) => `<option value="${k}">${escapeHtml(a.name)}</option>`).join('');
+    $('avatar').parentElement.style.display = S.avatars.length > 1 ? '' : 'none';
+    $('avatar').value = String(i);
+  }
+
   async function start() {
     resize();
     try {
       if (server) {
-        const r = await fetch('/api/avatars');
-        S.avatars = await r.json();
+        S.avatars = await (await fetch('/api/avatars')).json();
+        const config = await (await fetch('/api/config')).json();
+        $('fitbox').style.display = config.allow_fit ? '' : 'none';
       } else {
         S.avatars = [{ id: 0, name: document.title }];
       }
-      $('avatar').innerHTML = S.avatars.map((a, i) => `<option value="${i}">${escapeHtml(a.name)}</option>`).join('');
-      $('avatar').parentElement.style.display = S.avatars.length > 1 ? '' : 'none';
       const want = query.get('avatar');
       const i = Math.max(0, S.avatars.findIndex((a, k) => a.name === want || String(k) === want));
-      $('avatar').value = String(i);
-      await load(i);
+      fillPicker(i);
       requestAnimationFrame(tick);
+      if (S.avatars.length) await load(i);
+      else status('no avatar yet: upload a photo or an asset to fit one');
     } catch (err) {
       status('cannot show the avatar: ' + err.message);
     }

@@ -28,6 +28,6 @@ pub fn serve(n: usize) -> (Server, Avatar) {
         model: Arc::new(m.clone()),
         payload,
     };
-    let server = Server::start(vec![entry], "127.0.0.1:0".parse().unwrap()).unwrap();
+    let server = Server::start(vec![entry], None, "127.0.0.1:0".parse().unwrap()).unwrap();
     (server, avatar)
 }

@@ -20,17 +20,27 @@ impl Reply {
     }
 }
 
-/// Sends `request` (raw bytes) and reads the reply to the end (`Connection: close`).
+/// Sends `request` (raw bytes) and reads the reply: its length's worth of body, or up
+/// to the end of a chunked body, or to the end of the stream (`Connection: close`). A
+/// server may answer (413) and close before it has read the whole request, so the
+/// reply is read whatever the write did.
 pub fn raw(addr: SocketAddr, request: &[u8]) -> Reply {
     let mut s = TcpStream::connect(addr).unwrap();
     s.set_read_timeout(Some(Duration::from_secs(120))).unwrap();
-    s.write_all(request).unwrap();
+    let _ = s.write_all(request);
     let mut buf = Vec::new();
-    s.read_to_end(&mut buf).unwrap();
-    let split = buf
-        .windows(4)
-        .position(|w| w == b"\r\n\r\n")
-        .expect("no header end in the reply");
+    let mut chunk = [0u8; 65536];
+    let split = loop {
+        if let Some(p) = buf.windows(4).position(|w| w == b"\r\n\r\n") {
+            break p;
+        }
+        let n = s.read(&mut chunk).unwrap();
+        assert!(
+            n > 0,
+            "the connection closed before the reply's headers ended"
+        );
+        buf.extend_from_slice(&chunk[..n]);
+    };
     let head = String::from_utf8_lossy(&buf[..split]).into_owned();
     let mut lines = head.split("\r\n");
     let status = lines
@@ -45,12 +55,26 @@ pub fn raw(addr: SocketAddr, request: &[u8]) -> Reply {
         .filter_map(|l| l.split_once(':'))
         .map(|(k, v)| (k.trim().to_ascii_lowercase(), v.trim().to_string()))
         .collect();
+    let find = |name: &str| {
+        headers
+            .iter()
+            .find(|(k, _)| k == name)
+            .map(|(_, v)| v.clone())
+    };
     let mut body = buf[split + 4..].to_vec();
-    if headers
-        .iter()
-        .any(|(k, v)| k == "transfer-encoding" && v == "chunked")
-    {
+    let mut more = |body: &mut Vec<u8>| {
+        let n = s.read(&mut chunk).unwrap();
+        body.extend_from_slice(&chunk[..n]);
+        n > 0
+    };
+    if let Some(len) = find("content-length") {
+        let len: usize = len.parse().unwrap();
+        while body.len() < len && more(&mut body) {}
+    } else if find("transfer-encoding").as_deref() == Some("chunked") {
+        while !body.ends_with(b"0\r\n\r\n") && more(&mut body) {}
         body = dechunk(&body);
+    } else {
+        while more(&mut body) {}
     }
     Reply {
         status,

@@ -1,22 +1,25 @@
-//! `smalpets serve AVATAR... [--port P] [--host H] [--open]`: the browser viewer of
-//! `smalpets-viewer` over the given avatars, with every library motion.
+//! `smalpets serve AVATAR... [--port P] [--host H] [--open] [--allow-fit]`: the browser
+//! viewer of `smalpets-viewer` over the given avatars, with every library motion, and
+//! with `--allow-fit` an upload that fits a photo or an asset and adds its avatar.
 
 use std::net::{IpAddr, SocketAddr};
 use std::path::PathBuf;
 use std::sync::Arc;
 
+use smalpets_fit::options::FitOptions;
 use smalpets_rig::motion;
 use smalpets_viewer::payload;
-use smalpets_viewer::server::{Entry, Server};
+use smalpets_viewer::server::{Entry, FitSettings, Server};
 
 use super::animate::open_avatar;
 use super::body_model::SmalArg;
+use super::fit::PresetArg;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Avatar files (avatar.safetensors written by `smalpets fit`); the page picks
     /// among them.
-    #[arg(required = true)]
+    #[arg(required_unless_present = "allow_fit")]
     pub avatars: Vec<PathBuf>,
     /// Port to listen on (0: any free one).
     #[arg(long, default_value_t = 8717)]
@@ -28,6 +31,24 @@ pub struct Args {
     /// Open the page in the default browser.
     #[arg(long)]
     pub open: bool,
+    /// Let the page upload a photo (PNG, JPEG) or an asset (GLB, OBJ, PLY) of a pet and
+    /// fit it; the new avatar joins the picker when the fit is done. One fit at a time.
+    #[arg(long)]
+    pub allow_fit: bool,
+    /// Where uploads and their avatars are kept (with --allow-fit).
+    #[arg(
+        long,
+        default_value = "smalpets-fits",
+        value_name = "DIR",
+        requires = "allow_fit"
+    )]
+    pub fits: PathBuf,
+    /// Schedule of the uploads' fits (with --allow-fit).
+    #[arg(long, value_enum, default_value = "fast", requires = "allow_fit")]
+    pub preset: PresetArg,
+    /// Shape family of the uploads' fits (cat, dog, horse, ...).
+    #[arg(long, default_value = "dog", requires = "allow_fit")]
+    pub family: String,
     #[command(flatten)]
     pub smal: SmalArg,
 }
@@ -64,7 +85,18 @@ pub fn display_name(path: &std::path::Path) -> String {
 
 pub fn run(a: Args) -> anyhow::Result<()> {
     let entries = entries(&a)?;
-    let server = Server::start(entries, SocketAddr::new(a.host, a.port))?;
+    let fit = if a.allow_fit {
+        Some(FitSettings {
+            model: Arc::new(a.smal.load()?.into_owned()),
+            options: FitOptions::preset(a.preset.into()),
+            family: a.family.clone(),
+            dir: a.fits.clone(),
+            model_source: a.smal.describe(),
+        })
+    } else {
+        None
+    };
+    let server = Server::start(entries, fit, SocketAddr::new(a.host, a.port))?;
     let url = format!("http://{}/", server.addr());
     println!(
         "serving {} avatar(s) at {url} (Ctrl-C stops)",
