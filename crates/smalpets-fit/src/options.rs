@@ -195,6 +195,26 @@ impl FitOptions {
     }
 }
 
+impl FitOptions {
+    /// The fast preset cut to seconds at 32 px, one registration finalist: a smoke run
+    /// that still goes through every step of a fit (registration, both stages with
+    /// densification and an opacity reset), for tests of what runs around a fit.
+    pub fn smoke() -> Self {
+        let mut o = Self::preset(Preset::Fast);
+        o.gaussians_per_face = 1;
+        o.stage1_iters = 60;
+        o.stage2_iters = 60;
+        o.densify_until = 40;
+        o.densify_every = 20;
+        o.opacity_reset_every = 30;
+        o.image_size = 32;
+        o.registration.finalists = 1;
+        o.registration.orientations_per_start = 1;
+        o.registration.refine_iters = 20;
+        o
+    }
+}
+
 /// One option outside the values a fit can run with: its dotted name (as `--option`
 /// and `report.json` spell it), its value and what is allowed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

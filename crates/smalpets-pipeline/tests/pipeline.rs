@@ -6,27 +6,11 @@
 use std::path::Path;
 use std::sync::Mutex;
 
-use smalpets_fit::options::{FitOptions, Preset};
+use smalpets_fit::options::FitOptions;
 use smalpets_pipeline::events::{Cancel, Cancelled, Event};
 use smalpets_pipeline::mesh_out::{MeshFormat, write_mesh};
 use smalpets_pipeline::{FitInput, FitRequest, fit_avatar};
 use smalpets_smal::{BodyParams, Lbs, quadruped};
-
-/// The fast preset cut to a test's length.
-fn options() -> FitOptions {
-    let mut o = FitOptions::preset(Preset::Fast);
-    o.gaussians_per_face = 1;
-    o.stage1_iters = 60;
-    o.stage2_iters = 60;
-    o.densify_until = 40;
-    o.densify_every = 20;
-    o.opacity_reset_every = 30;
-    o.image_size = 32;
-    o.registration.finalists = 1;
-    o.registration.orientations_per_start = 1;
-    o.registration.refine_iters = 20;
-    o
-}
 
 fn dog_glb(dir: &Path) -> std::path::PathBuf {
     let m = quadruped::builtin();
@@ -43,7 +27,7 @@ fn request(asset: &Path, output: &Path) -> FitRequest {
     FitRequest {
         input: FitInput::Asset(asset.to_path_buf()),
         family: "dog".into(),
-        options: options(),
+        options: FitOptions::smoke(),
         output: output.to_path_buf(),
         checkpoint_every: 0,
         resume: false,

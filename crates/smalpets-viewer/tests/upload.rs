@@ -9,26 +9,10 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use http::{get, raw};
-use smalpets_fit::options::{FitOptions, Preset};
+use smalpets_fit::options::FitOptions;
 use smalpets_pipeline::mesh_out::{MeshFormat, write_mesh};
 use smalpets_smal::{BodyParams, Lbs};
 use smalpets_viewer::server::{FitSettings, MAX_UPLOAD, Server};
-
-/// The fast preset cut to a test's length (as the pipeline's own test does).
-fn options() -> FitOptions {
-    let mut o = FitOptions::preset(Preset::Fast);
-    o.gaussians_per_face = 1;
-    o.stage1_iters = 60;
-    o.stage2_iters = 60;
-    o.densify_until = 40;
-    o.densify_every = 20;
-    o.opacity_reset_every = 30;
-    o.image_size = 32;
-    o.registration.finalists = 1;
-    o.registration.orientations_per_start = 1;
-    o.registration.refine_iters = 20;
-    o
-}
 
 fn post(addr: std::net::SocketAddr, path: &str, body: &[u8]) -> http::Reply {
     let head = format!(
@@ -51,7 +35,7 @@ fn an_uploaded_asset_is_fitted_and_joins_the_list() {
     let fits = dir.path().join("fits");
     let settings = FitSettings {
         model: Arc::new(m.clone()),
-        options: options(),
+        options: FitOptions::smoke(),
         family: "dog".into(),
         dir: fits.clone(),
         model_source: "built-in".into(),
