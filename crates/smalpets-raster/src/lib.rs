@@ -23,7 +23,7 @@ mod project;
 mod rasterize;
 mod rasterizer;
 pub mod reference;
-mod sh;
+pub mod sh;
 mod tiles;
 
 pub use error::RasterError;

@@ -62,6 +62,9 @@ pub enum Command {
     /// Look at, pose and play avatars in the browser: a local web viewer (orbit, joint
     /// sliders, motions, downloads), bound to 127.0.0.1.
     Serve(crate::cmd::serve::Args),
+    /// Restyle an avatar (marble, toon, manga, gold, bronze, or free text naming one):
+    /// a new avatar that poses and plays every motion as the original.
+    Restyle(crate::cmd::restyle::Args),
     /// Render an avatar: a still picture or a turntable.
     Render(crate::cmd::render::Args),
     /// List and install the learned models (the salient-object segmenter of `fit --image`).

@@ -773,6 +773,49 @@ fn export_rejects_bad_arguments() {
 }
 
 #[test]
+fn restyle_rejects_unknown_styles_and_leaves_no_folder() {
+    let c = Case::new();
+    small_avatar(&c, "a.safetensors", false);
+    let out = c.path("styled");
+    c.fails(
+        &[
+            "restyle",
+            "a.safetensors",
+            "--style",
+            "neon",
+            "-o",
+            "styled",
+        ],
+        &["unknown style `neon`", "marble"],
+        Some(&out),
+    );
+    c.fails(
+        &[
+            "restyle",
+            "a.safetensors",
+            "--prompt",
+            "make it fluffier",
+            "-o",
+            "styled",
+        ],
+        &["make it fluffier", "marble"],
+        Some(&out),
+    );
+    c.fails(
+        &[
+            "restyle",
+            "missing.safetensors",
+            "--style",
+            "gold",
+            "-o",
+            "styled",
+        ],
+        &["missing.safetensors"],
+        Some(&out),
+    );
+}
+
+#[test]
 fn serve_rejects_bad_avatars_and_busy_ports() {
     let c = Case::new();
     small_avatar(&c, "a.safetensors", false);

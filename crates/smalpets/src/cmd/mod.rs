@@ -16,6 +16,7 @@ pub mod pose;
 pub mod progress;
 pub mod render;
 pub mod repose;
+pub mod restyle;
 pub mod serve;
 pub mod track;
 pub mod views;
@@ -39,6 +40,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Repose(a) => repose::run(a),
         Command::Track(a) => track::run(a),
         Command::Serve(a) => serve::run(a),
+        Command::Restyle(a) => restyle::run(a),
         Command::Models(c) => models::run(c),
         Command::Bench(c) => bench::run(c),
     }
