@@ -307,7 +307,7 @@ const Rig = (() => {
     return { skinned, centre: [cx / s.V, cy / s.V, cz / s.V], skin_ms: t1 - t0, sort_ms: t2 - t1 };
   }
 
-  return { parse, prepare, frame, qaxis, qmul };
+  return { parse, prepare, frame, qaxis, qmul, qtoaxis };
 })();
 
 // As a worker: 'load' a payload, then 'frame' requests, each answered with copies of

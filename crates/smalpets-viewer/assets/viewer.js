@@ -148,12 +148,7 @@ void main() {
     }
     if (!any) return null;
     const out = new Float32Array(3 * h.joints);
-    q.forEach((qq, j) => {
-      let [w, x, y, z] = qq;
-      if (w < 0) { w = -w; x = -x; y = -y; z = -z; }
-      const s = Math.hypot(x, y, z), t = s < 1e-12 ? 2 : 2 * Math.atan2(s, w) / s;
-      out.set([x * t, y * t, z * t], 3 * j);
-    });
+    q.forEach((qq, j) => out.set(Rig.qtoaxis(qq), 3 * j));
     return out;
   }
 

@@ -3,8 +3,8 @@
 //!
 //! Everything it serves is in memory or made on request: the page is embedded, the
 //! payloads are built at start, and the PLY, GLB and GIF downloads are written from
-//! the loaded avatars; no request names a file, so none can reach outside. GIFs (the
-//! costly request) are rendered one at a time on the blocking pool.
+//! the loaded avatars; no request names a file, so none can reach outside. Rigged GLBs
+//! and GIFs are made on the blocking pool, GIFs (the costliest) one at a time.
 //!
 //! With fitting allowed ([`FitSettings`]), `POST /api/fits` takes a photo or an asset
 //! (size-limited, its type read from its first bytes, never from its name), fits it on a
@@ -276,25 +276,23 @@ async fn glb(
         Ok(e) => e,
         Err(r) => return r,
     };
-    let mut clips = Vec::new();
-    if let Some(name) = &q.motion {
-        let m = match library_motion(name) {
-            Ok(m) => m,
-            Err(r) => return r,
-        };
-        match m.frames_on(&e.model, &e.avatar, 24.0, None) {
-            Ok(frames) => clips.push(Clip {
+    let m = match q.motion.as_deref().map(library_motion).transpose() {
+        Ok(m) => m,
+        Err(r) => return r,
+    };
+    let file_name = format!("{}.glb", e.name);
+    made("model/gltf-binary", file_name, move || {
+        let clips = match m {
+            Some(m) => vec![Clip {
                 name: m.name().to_string(),
                 fps: 24.0,
-                frames,
-            }),
-            Err(err) => return error(StatusCode::INTERNAL_SERVER_ERROR, err.to_string()),
-        }
-    }
-    match rigged_glb(&e.model, &e.avatar, &clips) {
-        Ok(bytes) => file(bytes, "model/gltf-binary", format!("{}.glb", e.name)),
-        Err(err) => error(StatusCode::INTERNAL_SERVER_ERROR, err.to_string()),
-    }
+                frames: m.frames_on(&e.model, &e.avatar, 24.0, None)?,
+            }],
+            None => Vec::new(),
+        };
+        Ok(rigged_glb(&e.model, &e.avatar, &clips)?)
+    })
+    .await
 }
 
 async fn gif(
@@ -320,14 +318,24 @@ async fn gif(
     let Ok(_turn) = s.gif.acquire().await else {
         return error(StatusCode::SERVICE_UNAVAILABLE, "the server is stopping");
     };
-    let made = tokio::task::spawn_blocking(move || {
-        render_gif(&e, &name, size).map(|b| (b, format!("{}_{name}.gif", e.name)))
-    })
-    .await;
-    match made {
-        Ok(Ok((bytes, file_name))) => file(bytes, "image/gif", file_name),
+    let file_name = format!("{}_{name}.gif", e.name);
+    made("image/gif", file_name, move || render_gif(&e, &name, size)).await
+}
+
+/// The bytes `make` writes, made on the blocking pool (a rigged GLB or a GIF takes
+/// long enough to stall the server's two threads), as a download; a 500 if it fails.
+async fn made(
+    kind: &'static str,
+    file_name: String,
+    make: impl FnOnce() -> anyhow::Result<Vec<u8>> + Send + 'static,
+) -> Response {
+    match tokio::task::spawn_blocking(make).await {
+        Ok(Ok(bytes)) => file(bytes, kind, file_name),
         Ok(Err(err)) => error(StatusCode::INTERNAL_SERVER_ERROR, format!("{err:#}")),
-        Err(_) => error(StatusCode::INTERNAL_SERVER_ERROR, "the GIF renderer failed"),
+        Err(_) => error(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            "the server failed making it",
+        ),
     }
 }
 
