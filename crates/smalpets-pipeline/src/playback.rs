@@ -72,7 +72,7 @@ pub fn load_frames(
 }
 
 /// Cameras for `frames`, planned from every frame's body, in the scene of `avatar`.
-pub fn plan_cameras(
+fn plan_cameras(
     mode: CameraMode,
     size: u32,
     model: &BodyModel,
@@ -123,6 +123,28 @@ pub fn play(
         });
     }
     Ok(())
+}
+
+/// Plays `frames` on `avatar` into `output` (.gif, .mp4 or a folder/) at `size`
+/// pixels, `fps` frames a second, seen by cameras `mode` plans from every frame's body:
+/// what `animate` writes, and every other command that shows a motion. Returns where
+/// it went and how many frames it holds.
+#[allow(clippy::too_many_arguments)]
+pub fn write_motion(
+    model: &BodyModel,
+    avatar: &Avatar,
+    frames: &Frames,
+    mode: CameraMode,
+    size: u32,
+    fps: f32,
+    output: &Path,
+    on: Events,
+) -> anyhow::Result<(PathBuf, usize)> {
+    let cams = plan_cameras(mode, size, model, avatar, frames)?;
+    let mut driver = Driver::new(model, avatar)?;
+    let mut sink = Sink::open(output)?;
+    play(&mut driver, frames, &cams, &mut sink, on)?;
+    Ok((sink.finish(fps)?, cams.len()))
 }
 
 /// Writes `frames` views circling `avatar` once at `size` pixels to `output` (.gif, .mp4

@@ -167,6 +167,16 @@ pub struct FaceSkinning {
     pub rest_edge_sums: Vec<f32>,
 }
 
+/// How a Gaussian follows its faces' change of size.
+#[derive(Debug, Clone, Copy)]
+enum Carry {
+    /// A pose: faces stretch a little as joints bend; the Gaussian grows by the square
+    /// root of its faces' stretch and keeps its offset from them.
+    Motion,
+    /// A new rest shape: the Gaussian grows with its faces, offset and all.
+    Shape,
+}
+
 fn quat_wxyz(q: &[f32]) -> Quat {
     Quat::from_xyzw(q[1], q[2], q[3], q[0]).normalize()
 }
@@ -250,6 +260,18 @@ impl FaceSkinning {
     /// `rest`. The baked local rotations are unit quaternions, so they are used as
     /// stored.
     pub fn deform(&self, rest: &Gaussians, frames: &FaceFrames, out: &mut Gaussians) {
+        self.carry_all(rest, frames, out, Carry::Motion);
+    }
+
+    /// Like [`FaceSkinning::deform`], for a mesh whose *rest shape* changed (a shape
+    /// edit, not a pose): each face's growth is taken whole, not damped, and scales the
+    /// Gaussian's offset from the face as well as its size, so a head made 30% larger
+    /// carries its fur 30% further out in Gaussians 30% larger, and stays covered.
+    pub fn reshape(&self, rest: &Gaussians, frames: &FaceFrames, out: &mut Gaussians) {
+        self.carry_all(rest, frames, out, Carry::Shape);
+    }
+
+    fn carry_all(&self, rest: &Gaussians, frames: &FaceFrames, out: &mut Gaussians, mode: Carry) {
         const CHUNK: usize = 512;
         let k = self.k;
         out.sh_degree = rest.sh_degree;
@@ -272,7 +294,7 @@ impl FaceSkinning {
                     .zip(scales.chunks_exact_mut(3))
                     .enumerate()
                 {
-                    let (p, qsum, stretch) = self.carry(g0 + g, k, frames);
+                    let (p, qsum, stretch) = self.carry(g0 + g, k, frames, mode);
                     m.copy_from_slice(&p.to_array());
                     let qn = Quat::from_vec4(qsum).normalize();
                     q.copy_from_slice(&[qn.w, qn.x, qn.y, qn.z]);
@@ -287,7 +309,13 @@ impl FaceSkinning {
     /// Gaussian `g` carried through its `k` faces: the weighted position, the weighted
     /// (hemisphere-aligned, unnormalised) quaternion sum and the stretch factor.
     #[inline(always)]
-    fn carry(&self, g: usize, k: usize, frames: &FaceFrames) -> (Vec3, glam::Vec4, f32) {
+    fn carry(
+        &self,
+        g: usize,
+        k: usize,
+        frames: &FaceFrames,
+        mode: Carry,
+    ) -> (Vec3, glam::Vec4, f32) {
         let row = g * k..(g + 1) * k;
         let faces = &self.faces[row.clone()];
         let weights = &self.weights[row.clone()];
@@ -300,8 +328,13 @@ impl FaceSkinning {
         for j in 0..k {
             let f = faces[j] as usize;
             let w = weights[j];
+            let grown = frames.edge_sums[f] / self.rest_edge_sums[f].max(1e-12);
+            let (reach, size) = match mode {
+                Carry::Motion => (1.0, grown.sqrt()),
+                Carry::Shape => (grown, grown),
+            };
             let pl = Vec3::new(lp[3 * j], lp[3 * j + 1], lp[3 * j + 2]);
-            p += w * (frames.centroids[f] + frames.matrices[f] * pl);
+            p += w * (frames.centroids[f] + frames.matrices[f] * (reach * pl));
             let ql = Quat::from_xyzw(lr[4 * j + 1], lr[4 * j + 2], lr[4 * j + 3], lr[4 * j]);
             let qg = glam::Vec4::from(frames.rotations[f] * ql);
             // q and −q are the same rotation: align every term with the first.
@@ -314,7 +347,7 @@ impl FaceSkinning {
                 qg
             };
             qsum += w * qg;
-            stretch += w * (frames.edge_sums[f] / self.rest_edge_sums[f].max(1e-12)).sqrt();
+            stretch += w * size;
         }
         (p, qsum, stretch)
     }
@@ -427,6 +460,32 @@ mod tests {
                 "scale grew by {}",
                 a - b
             );
+        }
+    }
+
+    #[test]
+    fn a_reshaped_mesh_carries_gaussians_as_the_similarity_that_made_it() {
+        // A rest shape scaled by s about the origin: every Gaussian (on or off the
+        // surface) lands at s·p, s times as large, turned as before.
+        let (verts, faces, g) = scene();
+        let skin = FaceSkinning::bake(&verts, &faces, &g, 4);
+        let s = 1.4f32;
+        let grown: Vec<f32> = verts.iter().map(|v| s * v).collect();
+        let mut out = Gaussians::new(0);
+        skin.reshape(&g, &FaceFrames::compute(&grown, &faces), &mut out);
+        for i in 0..g.len() {
+            let want = s * Vec3::from_slice(&g.means[3 * i..3 * i + 3]);
+            let got = Vec3::from_slice(&out.means[3 * i..3 * i + 3]);
+            assert!((want - got).length() < 1e-4, "{want} vs {got}");
+            let (q0, q1) = (
+                quat_wxyz(&g.quats[4 * i..4 * i + 4]),
+                quat_wxyz(&out.quats[4 * i..4 * i + 4]),
+            );
+            assert!(q0.dot(q1).abs() > 1.0 - 1e-5);
+            for c in 0..3 {
+                let grew = out.log_scales[3 * i + c] - g.log_scales[3 * i + c];
+                assert!((grew - s.ln()).abs() < 1e-4, "scale grew by {grew}");
+            }
         }
     }
 

@@ -19,9 +19,11 @@
 //! Free text picks a style by its words ([`from_prompt`]).
 
 pub mod body;
+pub mod lift;
 pub mod noise;
 pub mod paint;
 pub mod sh;
+pub mod shape;
 
 use glam::Vec3;
 use rayon::prelude::*;
@@ -42,6 +44,29 @@ pub enum StyleError {
     Unknown(String),
     #[error("no style matches \"{0}\": name one of {list} (or a word such as statue, cartoon, ink, golden)", list = names())]
     NoMatch(String),
+    #[error(transparent)]
+    Smal(#[from] smalpets_smal::SmalError),
+    #[error("unknown shape `{name}` (choose {list})")]
+    UnknownShape { name: String, list: String },
+    #[error(
+        "`{asked}` needs named shape directions, and body model `{model}` has none (its β are unnamed components): set them by number, --set-shape beta0=0.5"
+    )]
+    UnnamedShapes { model: String, asked: String },
+    #[error("unknown shape direction `{name}` (the built-in model's are {list}, or beta<K>)")]
+    UnknownDirection { name: String, list: String },
+    #[error("shape direction `{name}` is past the model's {count} (beta0 to beta{})", count - 1)]
+    DirectionOutOfRange { name: String, count: usize },
+    #[error("shape direction `{0}`: the value is not a finite number")]
+    BadShapeValue(String),
+    #[error(transparent)]
+    Views(#[from] smalpets_views::ViewsError),
+    #[error(transparent)]
+    Raster(#[from] smalpets_raster::RasterError),
+    #[error(
+        "{}: every image is the avatar's own render; edit some of them (or pass --keep-unchanged)",
+        .0.display()
+    )]
+    NothingEdited(std::path::PathBuf),
 }
 
 /// A named style.

@@ -28,12 +28,10 @@ use smalpets_export::{Clip, rigged_glb};
 use smalpets_fit::options::FitOptions;
 use smalpets_pipeline::events::{Cancel, Event};
 use smalpets_pipeline::photo::PhotoInput;
-use smalpets_pipeline::playback::{load_frames, plan_cameras, play};
-use smalpets_pipeline::sink::Sink;
+use smalpets_pipeline::playback::{load_frames, write_motion};
 use smalpets_pipeline::stage::CameraMode;
 use smalpets_pipeline::{FitInput, FitRequest, fit_avatar};
 use smalpets_rig::avatar::Avatar;
-use smalpets_rig::drive::Driver;
 use smalpets_rig::motion;
 use smalpets_smal::BodyModel;
 use tokio::sync::Semaphore;
@@ -342,13 +340,18 @@ async fn made(
 /// One play of motion `name` on `e` as a GIF of `size` pixels, as `animate` draws it.
 fn render_gif(e: &Entry, name: &str, size: u32) -> anyhow::Result<Vec<u8>> {
     let frames = load_frames(name, &e.model, &e.avatar, GIF_FPS, None)?;
-    let cams = plan_cameras(CameraMode::Auto, size, &e.model, &e.avatar, &frames)?;
     let dir = tempfile::tempdir()?;
     let path = dir.path().join("motion.gif");
-    let mut driver = Driver::new(&e.model, &e.avatar)?;
-    let mut sink = Sink::open(&path)?;
-    play(&mut driver, &frames, &cams, &mut sink, &|_| {})?;
-    let out = sink.finish(GIF_FPS)?;
+    let (out, _) = write_motion(
+        &e.model,
+        &e.avatar,
+        &frames,
+        CameraMode::Auto,
+        size,
+        GIF_FPS,
+        &path,
+        &|_| {},
+    )?;
     Ok(std::fs::read(out)?)
 }
 

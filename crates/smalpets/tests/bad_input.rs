@@ -30,6 +30,16 @@ impl Case {
         p
     }
 
+    /// Runs smalpets with `args`, which must succeed (to set a case up).
+    fn ok(&self, args: &[&str]) {
+        let out = Command::new(env!("CARGO_BIN_EXE_smalpets"))
+            .args(args)
+            .current_dir(self.dir.path())
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{args:?}: {out:?}");
+    }
+
     /// Runs smalpets with `args`; asserts the bad-input contract and that `mentions`
     /// appear in the message and `output` does not exist afterwards.
     fn fails(&self, args: &[&str], mentions: &[&str], output: Option<&Path>) {
@@ -812,6 +822,51 @@ fn restyle_rejects_unknown_styles_and_leaves_no_folder() {
         ],
         &["missing.safetensors"],
         Some(&out),
+    );
+}
+
+#[test]
+fn restyle_rejects_bad_shapes_and_edited_views_and_leaves_no_folder() {
+    let c = Case::new();
+    small_avatar(&c, "a.safetensors", false);
+    let out = c.path("edited");
+    let restyle = |extra: &[&str], want: &[&str]| {
+        let mut args = vec!["restyle", "a.safetensors", "-o", "edited"];
+        args.extend_from_slice(extra);
+        c.fails(&args, want, Some(&out));
+    };
+    restyle(&["--shape", "giant"], &["unknown shape `giant`", "puppy"]);
+    restyle(&["--set-shape", "wings=2"], &["`wings`", "head_size"]);
+    restyle(&["--set-shape", "beta99=1"], &["beta99", "beta9"]);
+    restyle(&["--set-shape", "head_size"], &["NAME=VALUE"]);
+    restyle(
+        &["--set-shape", "head_size=big"],
+        &["`big` is not a number"],
+    );
+    restyle(&["--edited", "nowhere"], &["nowhere"]);
+    // Views that nobody edited.
+    c.ok(&[
+        "render",
+        "a.safetensors",
+        "--views",
+        "3",
+        "--size",
+        "48",
+        "-o",
+        "views",
+    ]);
+    restyle(&["--edited", "views"], &["views", "edit some of them"]);
+    // An edited image saved at another size.
+    let img = c.path("views/images/r_0001.png");
+    image::RgbaImage::new(20, 20).save(&img).unwrap();
+    restyle(
+        &["--edited", "views"],
+        &["transforms.json", "frame 1's image size"],
+    );
+    c.fails(
+        &["render", "a.safetensors", "--views", "0", "-o", "none"],
+        &["--views 0"],
+        Some(&c.path("none")),
     );
 }
 

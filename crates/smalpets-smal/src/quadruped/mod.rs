@@ -277,7 +277,8 @@ pub fn mirrored_name(n: &str) -> String {
     }
 }
 
-/// The names of the built-in model's shape directions, in β order.
-pub fn shape_names() -> impl Iterator<Item = &'static str> {
-    SHAPE_PARAMS.iter().map(|p| p.name)
+/// The named shape directions of `model` when it is the built-in quadruped; `None` for
+/// a SMAL model, whose directions are unnamed principal components.
+pub fn named_shapes(model: &BodyModel) -> Option<&'static [ShapeParam]> {
+    (model.name == NAME && model.num_betas() == SHAPE_PARAMS.len()).then_some(&SHAPE_PARAMS[..])
 }

@@ -119,6 +119,18 @@ pub struct Asset {
 }
 
 impl Asset {
+    /// A Gaussian cloud held in memory as an asset (`path` names it in messages), as a
+    /// 3DGS PLY of it would import.
+    pub fn splat(path: PathBuf, g: Gaussians) -> Self {
+        let mut stats = AssetStats::new(AssetFormat::PlySplat);
+        stats.gaussians = g.len();
+        Self {
+            path,
+            content: AssetContent::Splat(g),
+            stats,
+        }
+    }
+
     /// Axis-aligned bounds of the geometry (min, max) in the asset's frame.
     pub fn bounds(&self) -> (glam::Vec3, glam::Vec3) {
         let pts = self.weighted_points();

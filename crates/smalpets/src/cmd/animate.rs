@@ -10,7 +10,6 @@ use std::path::{Path, PathBuf};
 
 use anyhow::bail;
 use smalpets_rig::avatar::Avatar;
-use smalpets_rig::drive::Driver;
 use smalpets_smal::BodyModel;
 
 use super::body_model::SmalArg;
@@ -18,8 +17,7 @@ use super::progress::Display;
 use smalpets_pipeline::events::Cancel;
 use smalpets_pipeline::generators::Generators;
 use smalpets_pipeline::mesh_out::{MeshFormat, write_mesh};
-use smalpets_pipeline::playback::{load_frames, plan_cameras, play};
-use smalpets_pipeline::sink::Sink;
+use smalpets_pipeline::playback::{load_frames, write_motion};
 use smalpets_pipeline::stage::CameraMode;
 
 #[derive(Debug, clap::Args)]
@@ -157,18 +155,23 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         _ => bail!("give --motion, or --video with --generator"),
     };
     let frames = load_frames(&motion, &model, &avatar, a.fps, a.frames)?;
-    let mut driver = Driver::new(&model, &avatar)?;
-    let cams = plan_cameras(a.camera, a.size, &model, &avatar, &frames)?;
-    let mut sink = Sink::open(&a.output)?;
     let start = std::time::Instant::now();
     let show = Display::new(false, false);
-    play(&mut driver, &frames, &cams, &mut sink, &|e| show.event(e))?;
+    let (out, count) = write_motion(
+        &model,
+        &avatar,
+        &frames,
+        a.camera,
+        a.size,
+        a.fps,
+        &a.output,
+        &|e| show.event(e),
+    )?;
     show.finish();
-    let out = sink.finish(a.fps)?;
     println!(
         "wrote {} ({} frames, {}×{} px, {} fps, {:.1} s)",
         out.display(),
-        cams.len(),
+        count,
         a.size,
         a.size,
         a.fps,

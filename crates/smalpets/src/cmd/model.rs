@@ -125,8 +125,7 @@ pub fn run(c: ModelCommand) -> anyhow::Result<()> {
 
 /// Names of a model's shape directions, when known (the built-in model's are named).
 fn shape_names(model: &BodyModel) -> Option<Vec<&'static str>> {
-    (model.name == quadruped::NAME && model.num_betas() == quadruped::SHAPE_PARAMS.len())
-        .then(|| quadruped::shape_names().collect())
+    quadruped::named_shapes(model).map(|s| s.iter().map(|p| p.name).collect())
 }
 
 fn info(a: &InfoArgs) -> anyhow::Result<()> {

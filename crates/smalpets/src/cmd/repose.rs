@@ -44,8 +44,7 @@ use smalpets_pipeline::events::Cancel;
 use smalpets_pipeline::generators::{Generators, expect_output};
 use smalpets_pipeline::photo::segmented;
 use smalpets_pipeline::picture::write_png;
-use smalpets_pipeline::playback::{Frames, plan_cameras, play};
-use smalpets_pipeline::sink::Sink;
+use smalpets_pipeline::playback::{Frames, write_motion};
 use smalpets_pipeline::stage::{CameraMode, Painter, still};
 
 #[derive(Debug, clap::Args)]
@@ -166,14 +165,18 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         shown.extend(std::iter::repeat_n(last, hold));
     }
     let shown = Frames::Params(shown);
-    let cams = plan_cameras(CameraMode::Auto, a.size, &model, &avatar, &shown)?;
-    let mut driver = Driver::new(&model, &avatar)?;
-    let gif = root.join("repose.gif");
-    let mut sink = Sink::open(&gif)?;
     let show = Display::new(false, false);
-    play(&mut driver, &shown, &cams, &mut sink, &|e| show.event(e))?;
+    write_motion(
+        &model,
+        &avatar,
+        &shown,
+        CameraMode::Auto,
+        a.size,
+        a.fps,
+        &root.join("repose.gif"),
+        &|e| show.event(e),
+    )?;
     show.finish();
-    sink.finish(a.fps)?;
     let mut report = plan.report;
     report["avatar"] = json!(a.avatar.display().to_string());
     report["motion"] = json!({

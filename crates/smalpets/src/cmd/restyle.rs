@@ -1,33 +1,63 @@
-//! `smalpets restyle AVATAR --style NAME | --prompt TEXT -o OUT`: the avatar in a named
-//! style (`smalpets-style`), written as a new avatar folder with a preview and a walk.
+//! `smalpets restyle AVATAR [--style NAME | --prompt TEXT] [--shape PRESET]
+//! [--set-shape NAME=VALUE] -o OUT`: the avatar in a named style and/or body shape
+//! (`smalpets-style`), written as a new avatar folder with a preview and a walk.
 
 use std::path::PathBuf;
 
-use anyhow::bail;
 use smalpets_core::atomic::StagedDir;
-use smalpets_pipeline::playback::{load_frames, plan_cameras, play};
-use smalpets_pipeline::sink::Sink;
+use smalpets_pipeline::events::Event;
+use smalpets_pipeline::playback::{load_frames, write_motion};
 use smalpets_pipeline::stage::{self, CameraMode};
 use smalpets_rig::drive::Driver;
+use smalpets_style::lift::{LiftOptions, lift};
+use smalpets_style::shape::{ShapePreset, preset_betas, reshape, set_beta};
 use smalpets_style::{Style, from_prompt, restyle};
 
 use super::animate::{check_size, open_avatar};
 use super::body_model::SmalArg;
+use super::progress::Display;
 
 #[derive(Debug, clap::Args)]
+#[command(group(clap::ArgGroup::new("edit").multiple(true).required(true)
+    .args(["style", "prompt", "shape", "set_shape", "edited"])))]
 pub struct Args {
     /// The avatar file (avatar.safetensors written by `smalpets fit`).
     pub avatar: PathBuf,
     /// The style: marble (veined white stone), toon (flat colour bands, outlines), manga
     /// (three inks, outlines), gold or bronze (metal with a view-dependent highlight).
-    #[arg(long, conflicts_with = "prompt", required_unless_present = "prompt")]
+    #[arg(long, conflicts_with = "prompt")]
     pub style: Option<String>,
     /// Free text naming the look ("a marble statue of my dog"): the style it names is
     /// used, and how it was chosen is printed.
     #[arg(long)]
     pub prompt: Option<String>,
+    /// A body-shape edit: puppy (larger head, shorter snout and legs, rounder body),
+    /// chunky or slim. Proportions change relative to the avatar's own; the Gaussians
+    /// follow their faces and the skinning is baked again. Built-in body model only.
+    #[arg(long, value_name = "PRESET")]
+    pub shape: Option<String>,
+    /// Set one shape coefficient β, after --shape: a direction of the built-in model
+    /// (leg_length, body_length, girth, neck_length, head_size, snout_length, ear_size,
+    /// tail_length, leg_thickness, tail_thickness; proportion = 1 + step·β, see
+    /// `smalpets model info`) or beta<K> on any model. Repeatable.
+    #[arg(long, value_name = "NAME=VALUE")]
+    pub set_shape: Vec<String>,
+    /// Lift edited views onto the avatar: DIR is a folder `smalpets render AVATAR
+    /// --views N -o DIR` wrote, with some of its images edited in any tool (paint, a hue
+    /// shift, a diffusion edit). The Gaussians' colours and opacities are fitted to the
+    /// edits, geometry frozen, so views never edited show them too; images left
+    /// unchanged are skipped, and edits that disagree are averaged.
+    #[arg(long, value_name = "DIR")]
+    pub edited: Option<PathBuf>,
+    /// Optimisation steps of --edited.
+    #[arg(long, default_value_t = LiftOptions::default().iterations, value_name = "N")]
+    pub lift_iters: usize,
+    /// With --edited, fit to the unchanged images too (they hold their part of the
+    /// avatar to its own colours).
+    #[arg(long)]
+    pub keep_unchanged: bool,
     /// Output folder (must not exist, or be empty): avatar.safetensors, preview.png and
-    /// walk.gif.
+    /// walk.gif (and lift.json with --edited).
     #[arg(short, long)]
     pub output: PathBuf,
     /// Size of the preview and the GIF, pixels.
@@ -37,40 +67,113 @@ pub struct Args {
     pub smal: SmalArg,
 }
 
+/// `NAME=VALUE` of --set-shape.
+fn parse_setting(text: &str) -> anyhow::Result<(&str, f32)> {
+    let Some((name, value)) = text.split_once('=') else {
+        anyhow::bail!("--set-shape `{text}`: write NAME=VALUE, e.g. head_size=1.5");
+    };
+    let Ok(number) = value.trim().parse::<f32>() else {
+        anyhow::bail!("--set-shape `{text}`: `{value}` is not a number");
+    };
+    Ok((name.trim(), number))
+}
+
 pub fn run(a: Args) -> anyhow::Result<()> {
     check_size(a.size)?;
     let style = match (&a.style, &a.prompt) {
-        (Some(name), _) => Style::parse(name)?,
+        (Some(name), _) => Some(Style::parse(name)?),
         (None, Some(text)) => {
             let choice = from_prompt(text)?;
             println!("style {} (chosen by {})", choice.style.name(), choice.why);
-            choice.style
+            Some(choice.style)
         }
-        (None, None) => bail!("give --style NAME or --prompt TEXT"),
+        (None, None) => None,
     };
+    let preset = a.shape.as_deref().map(ShapePreset::parse).transpose()?;
+    let settings = a
+        .set_shape
+        .iter()
+        .map(|s| parse_setting(s))
+        .collect::<anyhow::Result<Vec<_>>>()?;
     let (avatar, model) = open_avatar(&a.avatar, &a.smal)?;
     let staged = StagedDir::new(&a.output)?;
     let root = staged.path();
-    let styled = restyle(&model, &avatar, style)?;
-    styled.save(&root.join("avatar.safetensors"))?;
-    let mut driver = Driver::new(&model, &styled)?;
-    driver.pose(&styled.params)?;
-    let cam = stage::still(a.size, &model, &styled, driver.verts());
-    let img = stage::Painter::of(&styled).paint(driver.gaussians(), &cam)?;
+    let mut edited = avatar.clone();
+    let mut done = Vec::new();
+    if preset.is_some() || !a.set_shape.is_empty() {
+        let mut betas = avatar.params.betas.clone();
+        if let Some(p) = preset {
+            betas = preset_betas(&model, &betas, p)?;
+            done.push(format!("{} shape", p.name()));
+        }
+        for &(name, value) in &settings {
+            betas = set_beta(&model, &betas, name, value)?;
+            done.push(format!("{name} = {value}"));
+        }
+        edited = reshape(&model, &edited, &betas)?;
+    }
+    if let Some(style) = style {
+        edited = restyle(&model, &edited, style)?;
+        done.push(format!("{} style", style.name()));
+    }
+    if let Some(dir) = &a.edited {
+        let opts = LiftOptions {
+            iterations: a.lift_iters.max(1),
+            keep_unchanged: a.keep_unchanged,
+            ..LiftOptions::default()
+        };
+        let show = Display::new(false, false);
+        let (g, report) = lift(&edited, dir, &opts, &|done, total| {
+            show.event(Event::Tick {
+                step: "lift",
+                done,
+                total,
+            })
+        })?;
+        show.finish();
+        edited.gaussians = g;
+        edited.provenance = format!(
+            "{{\"lifted\":{},\"from\":{}}}",
+            serde_json::to_string(&dir.display().to_string())?,
+            edited.provenance
+        );
+        smalpets_core::atomic::write_atomic(
+            root.join("lift.json"),
+            serde_json::to_string_pretty(&report)?.as_bytes(),
+        )?;
+        done.push(format!(
+            "{} edited views lifted ({} unchanged skipped), PSNR to the edits {:.1} -> {:.1} dB",
+            report.edited.len(),
+            report.unchanged.len(),
+            report.psnr_before,
+            report.psnr_after
+        ));
+    }
+    edited.save(&root.join("avatar.safetensors"))?;
+    let mut driver = Driver::new(&model, &edited)?;
+    driver.pose(&edited.params)?;
+    let cam = stage::still(a.size, &model, &edited, driver.verts());
+    let img = stage::Painter::of(&edited).paint(driver.gaussians(), &cam)?;
     smalpets_pipeline::picture::write_png(&root.join("preview.png"), &img)?;
     let fps = 24.0;
-    let frames = load_frames("walk", &model, &styled, fps, None)?;
-    let cams = plan_cameras(CameraMode::Auto, a.size, &model, &styled, &frames)?;
-    let mut sink = Sink::open(&root.join("walk.gif"))?;
-    play(&mut driver, &frames, &cams, &mut sink, &|_| {})?;
-    sink.finish(fps)?;
+    let frames = load_frames("walk", &model, &edited, fps, None)?;
+    write_motion(
+        &model,
+        &edited,
+        &frames,
+        CameraMode::Auto,
+        a.size,
+        fps,
+        &root.join("walk.gif"),
+        &|_| {},
+    )?;
     let out = staged.commit()?;
-    let added = styled.gaussians.len() - avatar.gaussians.len();
+    let added = edited.gaussians.len() - avatar.gaussians.len();
     println!(
-        "wrote {} ({} style; {} Gaussians{})",
+        "wrote {} ({}; {} Gaussians{})",
         out.display(),
-        style.name(),
-        styled.gaussians.len(),
+        done.join(", "),
+        edited.gaussians.len(),
         if added > 0 {
             format!(", {added} of them outline")
         } else {
