@@ -19,6 +19,7 @@
 //! Free text picks a style by its words ([`from_prompt`]).
 
 pub mod body;
+pub mod fur;
 pub mod lift;
 pub mod noise;
 pub mod paint;

@@ -2,7 +2,11 @@
 //! [--set-shape NAME=VALUE] -o OUT`: the avatar in a named style and/or body shape
 //! (`smalpets-style`), written as a new avatar folder with a preview and a walk.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+use anyhow::bail;
+use smalpets_style::fur::{Reference, add_fur};
+use smalpets_views::read_dataset;
 
 use smalpets_core::atomic::StagedDir;
 use smalpets_pipeline::events::Event;
@@ -19,7 +23,7 @@ use super::progress::Display;
 
 #[derive(Debug, clap::Args)]
 #[command(group(clap::ArgGroup::new("edit").multiple(true).required(true)
-    .args(["style", "prompt", "shape", "set_shape", "edited"])))]
+    .args(["style", "prompt", "shape", "set_shape", "edited", "fur"])))]
 pub struct Args {
     /// The avatar file (avatar.safetensors written by `smalpets fit`).
     pub avatar: PathBuf,
@@ -56,8 +60,21 @@ pub struct Args {
     /// avatar to its own colours).
     #[arg(long)]
     pub keep_unchanged: bool,
+    /// Add fur detail: thin strands along the coat's flow (down the legs, out along the
+    /// tail and ears, back over the body), lighter and darker than the coat by as much
+    /// as makes the renders as detailed as the input's views (measured, reported in
+    /// fur.json). Runs after the other edits.
+    #[arg(long)]
+    pub fur: bool,
+    /// The input's views to match the detail of (a views folder); default: `views/`
+    /// beside the avatar file, which `smalpets fit` writes.
+    #[arg(long, value_name = "DIR", requires = "fur")]
+    pub reference: Option<PathBuf>,
+    /// Most strands --fur adds.
+    #[arg(long, default_value_t = 30_000, value_name = "N", requires = "fur")]
+    pub strands: usize,
     /// Output folder (must not exist, or be empty): avatar.safetensors, preview.png and
-    /// walk.gif (and lift.json with --edited).
+    /// walk.gif (and lift.json with --edited, fur.json with --fur).
     #[arg(short, long)]
     pub output: PathBuf,
     /// Size of the preview and the GIF, pixels.
@@ -65,6 +82,30 @@ pub struct Args {
     pub size: u32,
     #[command(flatten)]
     pub smal: SmalArg,
+}
+
+/// Most reference views the fur's detail is measured on.
+const REFERENCE_VIEWS: usize = 8;
+
+/// The views of `dir` the fur is matched on: its held-out views, else views spread
+/// over all of them.
+fn references(dir: &Path) -> anyhow::Result<Vec<Reference>> {
+    let data = read_dataset(dir)?;
+    let pick: Vec<usize> = if data.test.is_empty() {
+        let n = data.cameras.len();
+        (0..REFERENCE_VIEWS.min(n))
+            .map(|k| k * n / REFERENCE_VIEWS.min(n))
+            .collect()
+    } else {
+        data.test.iter().copied().take(REFERENCE_VIEWS).collect()
+    };
+    Ok(pick
+        .into_iter()
+        .map(|i| Reference {
+            camera: data.cameras[i],
+            image: data.images[i].clone(),
+        })
+        .collect())
 }
 
 /// `NAME=VALUE` of --set-shape.
@@ -149,6 +190,33 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             report.psnr_after
         ));
     }
+    if a.fur {
+        let dir = match &a.reference {
+            Some(d) => d.clone(),
+            None => a.avatar.parent().unwrap_or(Path::new(".")).join("views"),
+        };
+        if !dir.join("transforms.json").is_file() {
+            bail!(
+                "{}: no views to match the fur's detail to (pass --reference with the input's views folder)",
+                dir.display()
+            );
+        }
+        let refs = references(&dir)?;
+        let (furred, report) = add_fur(&model, &edited, &refs, a.strands, 0)?;
+        edited = furred;
+        smalpets_core::atomic::write_atomic(
+            root.join("fur.json"),
+            serde_json::to_string_pretty(&report)?.as_bytes(),
+        )?;
+        done.push(format!(
+            "{} fur strands at contrast {:.2}: detail {:.2e} -> {:.2e} (input {:.2e})",
+            report.strands,
+            report.contrast,
+            report.detail_before,
+            report.detail_after,
+            report.detail_input
+        ));
+    }
     edited.save(&root.join("avatar.safetensors"))?;
     let mut driver = Driver::new(&model, &edited)?;
     driver.pose(&edited.params)?;
@@ -168,17 +236,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         &|_| {},
     )?;
     let out = staged.commit()?;
-    let added = edited.gaussians.len() - avatar.gaussians.len();
     println!(
-        "wrote {} ({}; {} Gaussians{})",
+        "wrote {} ({}; {} Gaussians)",
         out.display(),
-        done.join(", "),
+        done.join("; "),
         edited.gaussians.len(),
-        if added > 0 {
-            format!(", {added} of them outline")
-        } else {
-            String::new()
-        }
     );
     Ok(())
 }
