@@ -243,6 +243,30 @@ impl FaceSkinning {
         out
     }
 
+    /// Binds `added` (Gaussians appended to the cloud, on the rest mesh `frames` was
+    /// computed from) each to the faces of an existing Gaussian, `like[i]`, with its
+    /// weights: detail grown from a Gaussian (a strand of its fur) then moves with it
+    /// rather than choosing faces of its own.
+    pub fn extend_like(&mut self, frames: &FaceFrames, added: &Gaussians, like: &[usize]) {
+        let k = self.k;
+        for (a, &src) in like.iter().enumerate() {
+            let p = Vec3::from_slice(&added.means[3 * a..3 * a + 3]);
+            let q = quat_wxyz(&added.quats[4 * a..4 * a + 4]);
+            for j in 0..k {
+                let f = self.faces[src * k + j];
+                let w = self.weights[src * k + j];
+                let fi = f as usize;
+                let pl = frames.matrices[fi].transpose() * (p - frames.centroids[fi]);
+                let ql = (frames.rotations[fi].conjugate() * q).normalize();
+                self.faces.push(f);
+                self.weights.push(w);
+                self.local_positions.extend_from_slice(&pl.to_array());
+                self.local_rotations
+                    .extend_from_slice(&[ql.w, ql.x, ql.y, ql.z]);
+            }
+        }
+    }
+
     /// Number of bound Gaussians.
     pub fn len(&self) -> usize {
         self.weights.len() / self.k
@@ -461,6 +485,41 @@ mod tests {
                 a - b
             );
         }
+    }
+
+    #[test]
+    fn gaussians_bound_like_another_follow_its_faces() {
+        let (verts, faces, g) = scene();
+        let mut skin = FaceSkinning::bake(&verts, &faces, &g, 4);
+        let mut all = g.clone();
+        let mut added = Gaussians::new(g.sh_degree);
+        let p = Vec3::from_slice(&g.means[0..3]) + Vec3::new(0.01, -0.02, 0.015);
+        added.push(
+            p.to_array(),
+            [-3.0; 3],
+            [1.0, 0.0, 0.0, 0.0],
+            0.0,
+            &g.sh[..3 * g.coeffs()],
+        );
+        all.push(
+            p.to_array(),
+            [-3.0; 3],
+            [1.0, 0.0, 0.0, 0.0],
+            0.0,
+            &g.sh[..3 * g.coeffs()],
+        );
+        skin.extend_like(&FaceFrames::compute(&verts, &faces), &added, &[0]);
+        assert_eq!(skin.len(), g.len() + 1);
+        assert_eq!(skin.faces[g.len() * 4..], skin.faces[..4]);
+        let rot = Quat::from_axis_angle(Vec3::Y, 0.7);
+        let moved: Vec<f32> = verts
+            .chunks(3)
+            .flat_map(|v| (rot * Vec3::from_slice(v)).to_array())
+            .collect();
+        let mut out = Gaussians::new(0);
+        skin.deform(&all, &FaceFrames::compute(&moved, &faces), &mut out);
+        let got = Vec3::from_slice(&out.means[3 * g.len()..3 * g.len() + 3]);
+        assert!((got - rot * p).length() < 1e-4, "{got} vs {}", rot * p);
     }
 
     #[test]

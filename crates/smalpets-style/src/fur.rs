@@ -7,8 +7,8 @@
 //! darker by measuring: the renders' high-frequency energy is brought to the input
 //! views' own ([`detail`]).
 //!
-//! The strands are bound to the body like every other Gaussian (the skinning is baked
-//! again over the whole cloud), so they follow it in every motion.
+//! Each strand is bound to the faces of the Gaussian it grew from, with its weights, so
+//! it moves with that part of the coat in every motion.
 
 use glam::{Mat3, Quat, Vec3};
 use image::RgbaImage;
@@ -17,7 +17,8 @@ use smalpets_core::camera::Camera;
 use smalpets_core::rng::{normal, seeded};
 use smalpets_raster::{Rasterizer, RenderOptions};
 use smalpets_rig::avatar::Avatar;
-use smalpets_rig::skinning::FaceSkinning;
+use smalpets_rig::skinning::FaceFrames;
+use smalpets_smal::mesh_distance::distances_in_body_lengths;
 use smalpets_smal::{BodyModel, Lbs};
 use smalpets_splat::Gaussians;
 use smalpets_splat::gaussians::{SH_C0, rgb_to_sh_dc};
@@ -34,6 +35,8 @@ const STRAND_OPACITY: f32 = 0.7;
 /// How far a strand sits out from the coat, in strand lengths: on top of the fur it
 /// details, not inside it.
 const LIFT: f32 = 0.2;
+/// How far from the body surface (body lengths) a Gaussian may be to grow a strand.
+const ON_COAT: f32 = 0.01;
 /// Largest contrast the search tries (relative brightness change, one standard
 /// deviation of the strands).
 const MAX_CONTRAST: f32 = 1.2;
@@ -209,6 +212,8 @@ struct Strands {
     log_scales: [f32; 3],
     base: Vec<Vec3>,
     xi: Vec<f32>,
+    /// The Gaussian each strand grew from.
+    source: Vec<usize>,
 }
 
 impl Strands {
@@ -219,8 +224,13 @@ impl Strands {
         let flow = flows(model, &joints, down);
         let g = &avatar.gaussians;
         let c = g.coeffs();
+        // Coat, not floaters: a strand grown from a Gaussian that hangs off the body
+        // (a whisker of the fit under a paw) would hang off it too, and drift in motion.
+        let off = distances_in_body_lengths(&avatar.rest_verts, &avatar.faces, &g.means);
         let opaque: Vec<usize> = (0..g.len())
-            .filter(|&i| smalpets_splat::gaussians::sigmoid(g.opacity_logits[i]) > 0.5)
+            .filter(|&i| {
+                smalpets_splat::gaussians::sigmoid(g.opacity_logits[i]) > 0.5 && off[i] <= ON_COAT
+            })
             .collect();
         let stride = opaque.len().div_ceil(max.max(1)).max(1);
         let length = STRAND * placed.length;
@@ -231,6 +241,7 @@ impl Strands {
             log_scales: [length.ln(), (THIN * length).ln(), (THIN * length).ln()],
             base: Vec::new(),
             xi: Vec::new(),
+            source: Vec::new(),
         };
         for &i in opaque.iter().step_by(stride) {
             let n = placed.normals[i];
@@ -247,6 +258,7 @@ impl Strands {
             s.base
                 .push(Vec3::from_slice(&g.sh[3 * c * i..3 * c * i + 3]) * SH_C0 + Vec3::splat(0.5));
             s.xi.push(normal(&mut rng));
+            s.source.push(i);
         }
         Ok(s)
     }
@@ -307,7 +319,13 @@ pub fn add_fur(
     };
     let g = strands.onto(&avatar.gaussians, contrast);
     let after = measure(&g, refs, &mut raster)?.0;
-    let skinning = FaceSkinning::bake(&avatar.rest_verts, &avatar.faces, &g, avatar.skinning.k);
+    let mut skinning = avatar.skinning.clone();
+    let added = strands.onto(&Gaussians::new(g.sh_degree), contrast);
+    skinning.extend_like(
+        &FaceFrames::compute(&avatar.rest_verts, &avatar.faces),
+        &added,
+        &strands.source,
+    );
     let out = Avatar {
         gaussians: g,
         skinning,

@@ -844,6 +844,8 @@ fn restyle_rejects_bad_shapes_and_edited_views_and_leaves_no_folder() {
         &["`big` is not a number"],
     );
     restyle(&["--edited", "nowhere"], &["nowhere"]);
+    // No views beside the avatar to match the fur's detail to.
+    restyle(&["--fur"], &["views", "--reference"]);
     // Views that nobody edited.
     c.ok(&[
         "render",
