@@ -40,6 +40,9 @@ const ON_COAT: f32 = 0.01;
 /// Largest contrast the search tries (relative brightness change, one standard
 /// deviation of the strands).
 const MAX_CONTRAST: f32 = 1.2;
+/// Strand brightness draws are cut at this many standard deviations, so that a strong
+/// contrast does not draw black or white wires across a face.
+const XI_CAP: f32 = 2.0;
 /// Bisection steps of the contrast search.
 const SEARCH_STEPS: usize = 9;
 /// Blur of the detail measure, pixels: detail is what a blur of this width removes.
@@ -62,6 +65,10 @@ pub struct FurReport {
     pub detail_input: f64,
     pub detail_before: f64,
     pub detail_after: f64,
+    /// The same on views the contrast was not chosen on (none given: zeros).
+    pub unseen_input: f64,
+    pub unseen_before: f64,
+    pub unseen_after: f64,
 }
 
 /// High-frequency energy of `rgb` (premultiplied over black, `w × h × 3`): the mean
@@ -257,7 +264,7 @@ impl Strands {
             s.quats.push(Quat::from_mat3(&rot).normalize());
             s.base
                 .push(Vec3::from_slice(&g.sh[3 * c * i..3 * c * i + 3]) * SH_C0 + Vec3::splat(0.5));
-            s.xi.push(normal(&mut rng));
+            s.xi.push(normal(&mut rng).clamp(-XI_CAP, XI_CAP));
             s.source.push(i);
         }
         Ok(s)
@@ -286,11 +293,13 @@ impl Strands {
 }
 
 /// `avatar` with fur strands added, their contrast chosen so that renders through
-/// `refs` carry as much fine detail as the references do; at most `max` strands.
+/// `refs` carry as much fine detail as the references do; at most `max` strands. The
+/// detail is also reported on `unseen`, views the choice did not look at.
 pub fn add_fur(
     model: &BodyModel,
     avatar: &Avatar,
     refs: &[Reference],
+    unseen: &[Reference],
     max: usize,
     seed: u64,
 ) -> Result<(Avatar, FurReport), StyleError> {
@@ -319,6 +328,8 @@ pub fn add_fur(
     };
     let g = strands.onto(&avatar.gaussians, contrast);
     let after = measure(&g, refs, &mut raster)?.0;
+    let (unseen_before, unseen_input) = measure(&avatar.gaussians, unseen, &mut raster)?;
+    let unseen_after = measure(&g, unseen, &mut raster)?.0;
     let mut skinning = avatar.skinning.clone();
     let added = strands.onto(&Gaussians::new(g.sh_degree), contrast);
     skinning.extend_like(
@@ -344,6 +355,9 @@ pub fn add_fur(
             detail_input: input,
             detail_before: before,
             detail_after: after,
+            unseen_input,
+            unseen_before,
+            unseen_after,
         },
     ))
 }

@@ -34,27 +34,31 @@ fn fur_brings_the_detail_up_to_the_inputs_and_lies_along_the_legs() {
         }
     }
     let content = AssetContent::Splat(coat);
-    let refs: Vec<Reference> = ViewSphere {
-        count: 6,
-        size: 160,
-        elevation_deg: (-10.0, 50.0),
-        ..ViewSphere::default()
-    }
-    .cameras()
-    .into_iter()
-    .map(|camera| Reference {
-        image: render_view(
-            &content,
-            &camera,
-            &MeshRenderOptions::default(),
-            "coat".as_ref(),
-        )
-        .unwrap(),
-        camera,
-    })
-    .collect();
+    let views = |count, elevation_deg| -> Vec<Reference> {
+        ViewSphere {
+            count,
+            size: 160,
+            elevation_deg,
+            ..ViewSphere::default()
+        }
+        .cameras()
+        .into_iter()
+        .map(|camera| Reference {
+            image: render_view(
+                &content,
+                &camera,
+                &MeshRenderOptions::default(),
+                "coat".as_ref(),
+            )
+            .unwrap(),
+            camera,
+        })
+        .collect()
+    };
+    // The contrast is chosen on six views and checked on five others.
+    let (refs, unseen) = (views(6, (-10.0, 50.0)), views(5, (0.0, 70.0)));
 
-    let (furred, report) = add_fur(m, &av, &refs, 6000, 1).unwrap();
+    let (furred, report) = add_fur(m, &av, &refs, &unseen, 6000, 1).unwrap();
     println!("{report:?}");
     assert!(report.strands > 3000);
     assert_eq!(furred.gaussians.len(), av.gaussians.len() + report.strands);

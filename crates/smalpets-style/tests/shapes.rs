@@ -144,7 +144,11 @@ fn a_puppy_has_a_bigger_head_and_shorter_legs_and_still_plays_every_motion() {
     assert!(mesh_off < 1e-4, "its rest mesh is not its body: {mesh_off}");
 
     let check = check_library(m, &pup).unwrap();
-    assert!(failing(&check).is_empty(), "failing: {:?}", failing(&check));
+    assert!(
+        failing(&check).is_empty(),
+        "{:#}",
+        smalpets_rig::quality::check_report(&check)
+    );
 }
 
 #[test]

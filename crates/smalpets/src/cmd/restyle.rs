@@ -87,25 +87,32 @@ pub struct Args {
 /// Most reference views the fur's detail is measured on.
 const REFERENCE_VIEWS: usize = 8;
 
-/// The views of `dir` the fur is matched on: its held-out views, else views spread
-/// over all of them.
-fn references(dir: &Path) -> anyhow::Result<Vec<Reference>> {
+/// The views of `dir` the fur is matched on (its held-out views, else views spread
+/// over all of them), and as many others to report the detail on.
+fn references(dir: &Path) -> anyhow::Result<(Vec<Reference>, Vec<Reference>)> {
     let data = read_dataset(dir)?;
-    let pick: Vec<usize> = if data.test.is_empty() {
-        let n = data.cameras.len();
-        (0..REFERENCE_VIEWS.min(n))
-            .map(|k| k * n / REFERENCE_VIEWS.min(n))
-            .collect()
-    } else {
-        data.test.iter().copied().take(REFERENCE_VIEWS).collect()
+    let n = data.cameras.len();
+    let spread = |from: &[usize]| -> Vec<usize> {
+        let k = REFERENCE_VIEWS.min(from.len());
+        (0..k).map(|j| from[j * from.len() / k]).collect()
     };
-    Ok(pick
-        .into_iter()
-        .map(|i| Reference {
-            camera: data.cameras[i],
-            image: data.images[i].clone(),
-        })
-        .collect())
+    let all: Vec<usize> = (0..n).collect();
+    let chosen = spread(if data.test.is_empty() {
+        &all
+    } else {
+        &data.test
+    });
+    let rest: Vec<usize> = all.into_iter().filter(|i| !chosen.contains(i)).collect();
+    let pick = |idx: Vec<usize>| -> Vec<Reference> {
+        idx.into_iter()
+            .map(|i| Reference {
+                camera: data.cameras[i],
+                image: data.images[i].clone(),
+            })
+            .collect()
+    };
+    let unseen = spread(&rest);
+    Ok((pick(chosen), pick(unseen)))
 }
 
 /// `NAME=VALUE` of --set-shape.
@@ -201,20 +208,23 @@ pub fn run(a: Args) -> anyhow::Result<()> {
                 dir.display()
             );
         }
-        let refs = references(&dir)?;
-        let (furred, report) = add_fur(&model, &edited, &refs, a.strands, 0)?;
+        let (refs, unseen) = references(&dir)?;
+        let (furred, report) = add_fur(&model, &edited, &refs, &unseen, a.strands, 0)?;
         edited = furred;
         smalpets_core::atomic::write_atomic(
             root.join("fur.json"),
             serde_json::to_string_pretty(&report)?.as_bytes(),
         )?;
         done.push(format!(
-            "{} fur strands at contrast {:.2}: detail {:.2e} -> {:.2e} (input {:.2e})",
+            "{} fur strands at contrast {:.2}: detail {:.2e} -> {:.2e} (input {:.2e}; on other views {:.2e} -> {:.2e}, input {:.2e})",
             report.strands,
             report.contrast,
             report.detail_before,
             report.detail_after,
-            report.detail_input
+            report.detail_input,
+            report.unseen_before,
+            report.unseen_after,
+            report.unseen_input
         ));
     }
     edited.save(&root.join("avatar.safetensors"))?;
