@@ -64,7 +64,7 @@ impl ShapePreset {
             ],
             ShapePreset::Chunky => &[
                 ("girth", 1.3),
-                ("leg_thickness", 1.3),
+                ("leg_thickness", 1.15),
                 ("neck_length", 0.9),
                 ("tail_thickness", 1.25),
                 ("head_size", 1.05),
