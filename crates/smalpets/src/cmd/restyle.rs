@@ -43,7 +43,7 @@ pub struct Args {
     /// Set one shape coefficient β, after --shape: a direction of the built-in model
     /// (leg_length, body_length, girth, neck_length, head_size, snout_length, ear_size,
     /// tail_length, leg_thickness, tail_thickness; proportion = 1 + step·β, see
-    /// `smalpets model info`) or beta<K> on any model. Repeatable.
+    /// `smalpets model info`) or `beta<K>` on any model. Repeatable.
     #[arg(long, value_name = "NAME=VALUE")]
     pub set_shape: Vec<String>,
     /// Lift edited views onto the avatar: DIR is a folder `smalpets render AVATAR
