@@ -11,7 +11,7 @@ use tract_linalg::multithread::{Executor, multithread_tract_scope};
 use tract_onnx::prelude::*;
 
 use crate::ModelError;
-use crate::registry::{DEFAULT_SALIENCY, MODELS};
+use crate::registry::{DEFAULT_SALIENCY, ENSEMBLE, MODELS};
 use crate::store::{installed, lookup, verify};
 
 /// The network's input side.
@@ -57,6 +57,14 @@ impl SaliencyNet {
     pub fn installed(name: Option<&str>) -> Result<Option<Self>, ModelError> {
         let spec = lookup(name.unwrap_or(DEFAULT_SALIENCY))?;
         installed(spec).map(|p| Self::from_file(&p)).transpose()
+    }
+
+    /// Every installed model of the [`ENSEMBLE`], in its order (empty when none is).
+    pub fn ensemble() -> Result<Vec<Self>, ModelError> {
+        ENSEMBLE
+            .iter()
+            .filter_map(|name| Self::installed(Some(name)).transpose())
+            .collect()
     }
 
     /// Loads an ONNX salient-object model with U²-Net's input and output (1×3×320×320 in,

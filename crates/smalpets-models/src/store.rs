@@ -12,7 +12,7 @@ use crate::registry::{MODELS, ModelSpec, spec};
 pub const MODELS_ENV: &str = "SMALPETS_MODELS";
 
 /// The one line a caller prints when it falls back for want of a model.
-pub const HOW_TO_INSTALL: &str = "no segmentation model is installed, so the weight-free graph cut is used alone; `smalpets models install` adds one (4.6 MB)";
+pub const HOW_TO_INSTALL: &str = "no segmentation model is installed, so the weight-free graph cut is used alone; `smalpets models install` adds the two networks (181 MB), `smalpets models install u2netp` the small one (4.6 MB)";
 
 /// The models folder (it need not exist yet).
 pub fn models_dir() -> PathBuf {

@@ -10,7 +10,6 @@ mod common;
 use std::path::Path;
 use std::time::Instant;
 
-use rayon::prelude::*;
 use smalpets_core::testdata::{checkers_required, shared};
 use smalpets_models::SaliencyNet;
 use smalpets_photo::segment::foreground;
@@ -18,20 +17,23 @@ use smalpets_photo::segment::foreground;
 #[test]
 fn learned_automatic_masks_match_the_human_masks() {
     smalpets_core::needs_shared!();
-    let Some(net) = SaliencyNet::installed(None).unwrap() else {
+    let nets = SaliencyNet::ensemble().unwrap();
+    if nets.is_empty() {
         assert!(
             !checkers_required(),
             "the segmentation model is required (SMALPETS_REQUIRE_CHECKERS=1): run `smalpets models install`"
         );
         println!("skipped: no segmentation model installed (`smalpets models install`)");
         return;
-    };
+    }
     let cases = common::human_masked(&shared("testdata/masked"));
+    // One photo at a time, so that each time is what a user waits (the looks share both
+    // cores between them).
     let scores: Vec<(&str, f64, f64)> = cases
-        .par_iter()
+        .iter()
         .map(|c| {
             let t = Instant::now();
-            let got = foreground(&c.photo, None, None, Some(&net), Path::new(&c.name));
+            let got = foreground(&c.photo, None, None, &nets, Path::new(&c.name));
             let s = t.elapsed().as_secs_f64();
             let score = match &got {
                 Ok(f) => common::iou(&f.mask, &c.truth, c.ignore.as_ref()),
@@ -60,10 +62,19 @@ fn learned_automatic_masks_match_the_human_masks() {
     );
     // The bar is 0.85 over all and 0.80 for each source; this version reaches it on
     // the Oxford photos, not on DAVIS (a dark dog in a dark garden behind a fence, where
-    // the network is unsure of the body; people standing out more than the dog beside
-    // them). The floors are a few points below what it reaches, so that a regression
-    // fails: raise them as the method improves.
-    assert!(all >= 0.78, "mean IoU {all:.3} is below 0.78");
-    assert!(oxford >= 0.85, "Oxford mean IoU {oxford:.3} is below 0.85");
+    // the networks are unsure of the body; people standing out more than the dog beside
+    // them). The floors are a few points below what it reaches (0.806, 0.911, 0.769 with
+    // both networks; 0.798, 0.873, 0.772 with u2netp alone), so that a regression fails:
+    // raise them as the method improves.
+    let (floor_all, floor_oxford) = if nets.len() > 1 {
+        (0.79, 0.89)
+    } else {
+        (0.78, 0.85)
+    };
+    assert!(all >= floor_all, "mean IoU {all:.3} is below {floor_all}");
+    assert!(
+        oxford >= floor_oxford,
+        "Oxford mean IoU {oxford:.3} is below {floor_oxford}"
+    );
     assert!(davis >= 0.75, "DAVIS mean IoU {davis:.3} is below 0.75");
 }

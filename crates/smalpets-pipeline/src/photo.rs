@@ -249,22 +249,22 @@ pub fn segmented(
         Some(m) => Some(mask_of(read_image(m, "mask")?)),
         None => None,
     };
-    let net = if given.is_none() {
-        saliency_net(seg_model)?
+    let nets = if given.is_none() {
+        saliency_nets(seg_model)?
     } else {
-        None
+        Vec::new()
     };
-    let fg = foreground(&photo, given.as_ref(), rect, net.as_ref(), path)?;
+    let fg = foreground(&photo, given.as_ref(), rect, &nets, path)?;
     Ok((photo, fg))
 }
 
-/// The salient-object network automatic segmentation fuses with its graph cut: the file
-/// given, else the installed default; `None` when there is none.
-pub fn saliency_net(file: Option<&Path>) -> anyhow::Result<Option<SaliencyNet>> {
+/// The salient-object networks automatic segmentation fuses with its graph cut: the file
+/// given, else every installed model of the ensemble; empty when there is none.
+pub fn saliency_nets(file: Option<&Path>) -> anyhow::Result<Vec<SaliencyNet>> {
     if let Some(f) = file {
-        return Ok(Some(SaliencyNet::from_file(f)?));
+        return Ok(vec![SaliencyNet::from_file(f)?]);
     }
-    Ok(SaliencyNet::installed(None)?)
+    Ok(SaliencyNet::ensemble()?)
 }
 
 /// The photo and mask at the size of `camera`.

@@ -1,5 +1,5 @@
-//! Automatic segmentation with a learned salient-object map (U²-Net, `smalpets-models`)
-//! fused into the colour graph cut: the network's probability is GrabCut's spatial prior
+//! Automatic segmentation with learned salient-object maps (U²-Net and U²-Net-p,
+//! `smalpets-models`, averaged when both are installed) fused into the colour graph cut: the network's probability is GrabCut's spatial prior
 //! and its seeds, the colour models (learnt first from what the network is sure of, so
 //! that they judge its unsure band) and the contrast-sensitive edges place the outline,
 //! and the frame and
@@ -14,6 +14,7 @@
 //! 0.763 with; the Oxford photos the same either way).
 
 use image::{GrayImage, RgbaImage};
+use rayon::prelude::*;
 use smalpets_models::SaliencyNet;
 use smalpets_models::saliency::SaliencyMap;
 
@@ -40,56 +41,73 @@ const COLOUR_WEIGHT: f32 = 5.0;
 const SURE: f32 = 0.15;
 /// The prior is kept off 0 and 1, so colour and edges can still move the outline.
 const NET_FLOOR: f32 = 0.02;
-/// Most zoomed looks after the first. A second zoomed look gained 0.003 of mean IoU
-/// (0.798 → 0.801) for about 1.2 s more per DAVIS frame, past the 3 s a photo may take.
-const NET_PASSES: usize = 1;
 /// A zoomed look pays when it shows the network the animal at this factor or more.
 const NET_ZOOM_GAIN: f32 = 1.5;
 
-/// The photo-sized mask of the one animal in `photo`, inside `rect` when given.
+/// The photo-sized mask of the one animal in `photo`, inside `rect` when given, seen by
+/// the `nets` (an ensemble, surest first; at least one).
+///
+/// The last network (the fastest) looks at the view and its cut frames the animal; the
+/// others then look at the animal's box, zoomed when that shows it [`NET_ZOOM_GAIN`]
+/// times larger, else at the same view, side by side. Alone, the one network takes that
+/// zoomed look itself. Every look is averaged into the final cut's prior.
+///
+/// Measured over the human-masked photos (mean IoU; slowest photo, release build, 2
+/// cores): u2netp alone 0.798 (2.1 s); with u2net's look added this way 0.806 (Oxford
+/// 0.873 → 0.911; 2.9 s). Both networks on the view side by side, then u2netp zoomed,
+/// scored 0.818 but took 3.5 s, past the 3 s a photo may take; framed by u2net, the
+/// zoomed look went astray where u2net failed (0.796). A second zoomed look gained 0.003
+/// for about 1.2 s more per DAVIS frame.
 pub(super) fn auto(
     photo: &RgbaImage,
     rect: Option<PhotoBox>,
-    net: &SaliencyNet,
+    nets: &[SaliencyNet],
     source: &std::path::Path,
 ) -> Result<GrayImage, PhotoError> {
+    let (fastest, others) = nets
+        .split_last()
+        .expect("automatic segmentation with a network needs one");
     let (w, h) = photo.dimensions();
     let (whole, _, whole_scale) = grid_of(photo, (0.0, 0.0, w as f32, h as f32));
     let inside = in_photo(frame::interior(&whole), (0.0, 0.0), whole_scale);
     let several = || PhotoError::SeveralAnimals {
         path: source.to_path_buf(),
     };
-    // Coarse: the network on the frame's inside (or around the rectangle).
+    // Coarse: the networks on the frame's inside (or around the rectangle).
     let view = match rect {
         Some(r) => grown(r, ZOOM_MARGIN, inside),
         None => inside,
     };
-    let mut looks = vec![look(photo, view, net, source)?];
+    let mut looks = vec![look(photo, view, fastest, source)?];
     let mut done = cut(photo, view, rect, &looks);
-    let mut last = view;
-    let side = |b: PhotoBox| (b.2 - b.0).max(b.3 - b.1);
-    for _ in 0..NET_PASSES {
-        let fg = match &done.found {
-            Found::Nothing => break,
-            Found::Several => return Err(several()),
-            Found::One(fg) => fg,
-        };
-        let reach = faint_reach(fg, &done.prior, done.grid.w, done.grid.h);
-        let Some(b) = bounding_box(reach, done.grid.w) else {
-            break;
-        };
-        let origin = (done.region.0 as f32, done.region.1 as f32);
-        let animal = grown(in_photo(b, origin, done.scale), AUTO_BOX_MARGIN, inside);
-        let zoomed = grown(animal, ZOOM_MARGIN, inside);
-        if side(view) < NET_ZOOM_GAIN * side(zoomed) || box_iou(zoomed, last) > 0.9 {
-            break;
+    let zoomed = match &done.found {
+        Found::Several => return Err(several()),
+        Found::Nothing => None,
+        Found::One(fg) => {
+            let reach = faint_reach(fg, &done.prior, done.grid.w, done.grid.h);
+            bounding_box(reach, done.grid.w).and_then(|b| {
+                let origin = (done.region.0 as f32, done.region.1 as f32);
+                let animal = grown(in_photo(b, origin, done.scale), AUTO_BOX_MARGIN, inside);
+                let zoomed = grown(animal, ZOOM_MARGIN, inside);
+                let side = |b: PhotoBox| (b.2 - b.0).max(b.3 - b.1);
+                (side(view) >= NET_ZOOM_GAIN * side(zoomed) && box_iou(zoomed, view) <= 0.9)
+                    .then_some(zoomed)
+            })
         }
-        looks.push(look(photo, zoomed, net, source)?);
-        let next = cut(photo, zoomed, rect, &looks);
+    };
+    let second = zoomed.unwrap_or(view);
+    let jobs: Vec<_> = if others.is_empty() {
+        zoomed.map(|z| (fastest, z)).into_iter().collect()
+    } else {
+        others.iter().map(|n| (n, second)).collect()
+    };
+    if !jobs.is_empty() {
+        looks.extend(looks_at(photo, &jobs, source)?);
+        let next = cut(photo, second, rect, &looks);
         match next.found {
             Found::Several => return Err(several()),
-            Found::Nothing => break,
-            Found::One(_) => (done, last) = (next, zoomed),
+            Found::Nothing => {}
+            Found::One(_) => done = next,
         }
     }
     let fg = match &done.found {
@@ -169,6 +187,18 @@ impl Look {
             .fold((0.0, 0), |(s, n), p| (s + p, n + 1));
         if n == 0 { 0.0 } else { sum / n as f32 }
     }
+}
+
+/// The looks of several networks, each at its view, side by side (each network alone
+/// keeps only part of both cores busy).
+fn looks_at(
+    photo: &RgbaImage,
+    jobs: &[(&SaliencyNet, PhotoBox)],
+    source: &std::path::Path,
+) -> Result<Vec<Look>, PhotoError> {
+    jobs.par_iter()
+        .map(|&(net, at)| look(photo, at, net, source))
+        .collect()
 }
 
 /// The network's look at `view` (photo pixels, rounded out as the cut's grid is).

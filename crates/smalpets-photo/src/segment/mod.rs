@@ -106,12 +106,13 @@ pub struct Foreground {
 /// it has a real one (some pixel more transparent than opaque: a merely translucent
 /// photo would give an all-foreground mask), else `given_mask` (which must have the
 /// photo's size), else automatic segmentation seeded by `rect` or by automatic starts,
-/// fused with `net`'s saliency when there is a network. Masks are binarised at 128.
+/// fused with the saliency of the `nets` (an ensemble, surest first) when there are any.
+/// Masks are binarised at 128.
 pub fn foreground(
     photo: &RgbaImage,
     given_mask: Option<&GrayImage>,
     rect: Option<Rect>,
-    net: Option<&SaliencyNet>,
+    nets: &[SaliencyNet],
     source: &Path,
 ) -> Result<Foreground, PhotoError> {
     let (w, h) = photo.dimensions();
@@ -137,15 +138,16 @@ pub fn foreground(
         (m, ForegroundMethod::GivenMask)
     } else {
         check_rect(photo, rect, source)?;
-        let mask = match net {
-            Some(net) => learned::auto(photo, rect.map(Rect::corners), net, source)?,
-            None => auto(photo, rect, source)?,
+        let mask = if nets.is_empty() {
+            auto(photo, rect, source)?
+        } else {
+            learned::auto(photo, rect.map(Rect::corners), nets, source)?
         };
         (
             mask,
             ForegroundMethod::Auto {
                 rect: rect.is_some(),
-                learned: net.is_some(),
+                learned: !nets.is_empty(),
             },
         )
     };

@@ -123,8 +123,8 @@ pub struct PhotoArgs {
     #[arg(long, requires = "image")]
     pub keypoints: Option<PathBuf>,
     /// The salient-object model for automatic segmentation (an ONNX file of a model
-    /// `smalpets models list` names); default: the installed u2netp, else the
-    /// weight-free graph cut alone.
+    /// `smalpets models list` names); default: the installed models together (u2net and
+    /// u2netp, their maps averaged), else the weight-free graph cut alone.
     #[arg(long, requires = "image", value_name = "FILE")]
     pub seg_model: Option<PathBuf>,
     /// Re-pose the body fitted to --image to the neutral standing pose before texturing

@@ -67,7 +67,7 @@ pub struct Args {
     #[arg(long, requires = "target", value_parser = parse_rect)]
     pub rect: Option<Rect>,
     /// The salient-object model for the target's automatic segmentation (default: the
-    /// installed one).
+    /// installed models together).
     #[arg(long, requires = "target", value_name = "FILE")]
     pub seg_model: Option<PathBuf>,
     /// What to do, in words: "sit", "give a paw", "lie down", "wag the tail", "look
