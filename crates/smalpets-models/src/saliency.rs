@@ -11,7 +11,7 @@ use tract_linalg::multithread::{Executor, multithread_tract_scope};
 use tract_onnx::prelude::*;
 
 use crate::ModelError;
-use crate::registry::{DEFAULT_SALIENCY, ENSEMBLE, MODELS};
+use crate::registry::{ENSEMBLE, MODELS};
 use crate::store::{installed, lookup, verify};
 
 /// The network's input side.
@@ -52,10 +52,9 @@ impl SaliencyMap {
 }
 
 impl SaliencyNet {
-    /// The installed model called `name` (the default one when `None`), or `Ok(None)` when
-    /// it is not installed.
-    pub fn installed(name: Option<&str>) -> Result<Option<Self>, ModelError> {
-        let spec = lookup(name.unwrap_or(DEFAULT_SALIENCY))?;
+    /// The installed model called `name`, or `Ok(None)` when it is not installed.
+    pub fn installed(name: &str) -> Result<Option<Self>, ModelError> {
+        let spec = lookup(name)?;
         installed(spec).map(|p| Self::from_file(&p)).transpose()
     }
 
@@ -63,7 +62,7 @@ impl SaliencyNet {
     pub fn ensemble() -> Result<Vec<Self>, ModelError> {
         ENSEMBLE
             .iter()
-            .filter_map(|name| Self::installed(Some(name)).transpose())
+            .filter_map(|name| Self::installed(name).transpose())
             .collect()
     }
 

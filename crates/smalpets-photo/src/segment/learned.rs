@@ -1,11 +1,11 @@
 //! Automatic segmentation with learned salient-object maps (U²-Net and U²-Net-p,
-//! `smalpets-models`, averaged when both are installed) fused into the colour graph cut: the network's probability is GrabCut's spatial prior
-//! and its seeds, the colour models (learnt first from what the network is sure of, so
-//! that they judge its unsure band) and the contrast-sensitive edges place the outline,
-//! and the frame and
-//! a drawn rectangle work as in the weight-free path. The animal is then chosen among
-//! the cut's components ([`components::animal`]): what the network is surest of, with the
-//! pieces an occluder cut off it. The network sees the photo squashed to 320×320, so a
+//! `smalpets-models`, averaged when both are installed) fused into the colour graph cut:
+//! the networks' mean probability is GrabCut's spatial prior and its seeds, the colour
+//! models (learnt first from what the networks are sure of, so that they judge their
+//! unsure band) and the contrast-sensitive edges place the outline, and the frame and a
+//! drawn rectangle work as in the weight-free path. The animal is then chosen among the
+//! cut's components ([`components::animal`]): what the networks are surest of, with the
+//! pieces an occluder cut off it. A network sees the photo squashed to 320×320, so a
 //! small animal is a few dozen of its pixels: its box is looked at again zoomed, and the
 //! looks are averaged (a zoomed crop alone sometimes loses what the whole view saw).
 //!
