@@ -38,16 +38,20 @@ await page.evaluate(() => {
 await ready();
 await page.screenshot({ path: join(out, 'slider.png') });
 
-// 3. A motion plays: two moments of a playing walk.
+// 3. A motion plays: two moments of a playing walk. The walk loops and its frames are whole
+// steps of 1/fps, so a second moment taken by the clock can land on the first one's frame a
+// whole period later (about one try in the loop's frame count): take it again, a few frames on.
 await page.goto(`${base}/?motion=walk&az=30&el=12`);
 await page.waitForFunction(() => /Gaussians/.test(document.getElementById('status').textContent));
 await page.waitForTimeout(300);
-const drawn = await page.evaluate(() => Number(document.body.dataset.drawn));
-await page.screenshot({ path: join(out, 'play_a.png') });
-// A few frames later (the walk's period is about a second).
-await page.waitForFunction((n) => Number(document.body.dataset.drawn) >= n + 4, drawn, { timeout: 60000 });
-await page.waitForTimeout(300);
-await page.screenshot({ path: join(out, 'play_b.png') });
+const first = await page.screenshot({ path: join(out, 'play_a.png') });
+for (let i = 0; i < 5; i++) {
+  const drawn = await page.evaluate(() => Number(document.body.dataset.drawn));
+  await page.waitForFunction((n) => Number(document.body.dataset.drawn) >= n + 4, drawn, { timeout: 60000 });
+  await page.waitForTimeout(300 + 70 * i);
+  const second = await page.screenshot({ path: join(out, 'play_b.png') });
+  if (!second.equals(first)) break;
+}
 
 // 4. Frame timing at 1280x720 while the walk plays.
 await page.goto(`${base}/?motion=walk&az=30&el=12&bench=40`);
