@@ -36,6 +36,7 @@ use smalpets_splat::Gaussians;
 use crate::events::{Cancel, Cancelled, Event, Events};
 use crate::generators::{Generator, expect_output};
 use crate::mesh_out::{MeshFormat, write_mesh};
+use crate::phases::PhaseClock;
 use crate::photo::{self, PhotoInput};
 use crate::picture::write_png;
 use crate::views::{ViewsSpec, render_views};
@@ -176,10 +177,11 @@ pub fn fit_avatar(
     }
     let staged = StagedDir::new(&req.output)?;
     let root = staged.path().to_path_buf();
+    let mut clock = PhaseClock::new();
 
     let photo = match &req.input {
         FitInput::Photo(p) => {
-            on(Event::Step("photo"));
+            clock.step("photo", on);
             Some(photo::prepare(
                 p,
                 model,
@@ -196,14 +198,14 @@ pub fn fit_avatar(
         (Some(p), _) => Some(p.proxy_path.clone()),
         (None, FitInput::Asset(a)) => Some(a.clone()),
         (None, FitInput::Generated { image, generator }) => {
-            on(Event::Step("generate"));
+            clock.step("generate", on);
             Some(generate_asset(image, generator, &root, on, cancel)?)
         }
         _ => None,
     };
     let views_dir = match (&asset, &req.input) {
         (Some(asset), _) => {
-            on(Event::Step("views"));
+            clock.step("views", on);
             let dir = root.join("views");
             let mut views =
                 ViewsSpec::for_fit(asset, &dir, opts.views_oversample * opts.image_size);
@@ -269,7 +271,7 @@ pub fn fit_avatar(
             up: Some(ds.up().to_array()),
         },
     };
-    on(Event::Step("fit"));
+    clock.step("fit", on);
     let out = fit_from(
         model,
         &data,
@@ -327,7 +329,7 @@ pub fn fit_avatar(
         )));
     }
     cancel.check()?;
-    on(Event::Step("bake"));
+    clock.step("bake", on);
     let skinning = FaceSkinning::bake(&out.verts, &model.faces, &out.stage2, opts.skinning_k);
     let binding = smalpets_rig::quality::binding_report(
         &skinning,
@@ -393,7 +395,7 @@ pub fn fit_avatar(
     }
     cancel.check()?;
     // The guard is part of the fit: an avatar whose motions tear is not a finished one.
-    on(Event::Step("check"));
+    clock.step("check", on);
     let check = smalpets_rig::quality::check_library(model, &avatar)?;
     let failing = smalpets_rig::quality::failing(&check);
     report["animation_check"] = smalpets_rig::quality::check_report(&check);
@@ -405,9 +407,7 @@ pub fn fit_avatar(
             failing.join(", ")
         )));
     }
-    on(Event::Step("outputs"));
-    let text = serde_json::to_string_pretty(&report).expect("report serialises");
-    smalpets_core::atomic::write_atomic(root.join("report.json"), text.as_bytes())?;
+    clock.step("outputs", on);
     write_png(&root.join("preview.png"), &preview(&data, &out)?)?;
     write_png(
         &root.join("body_fit.png"),
@@ -428,6 +428,17 @@ pub fn fit_avatar(
         &out.verts,
         &model.faces,
     )?;
+    // Written last, so that it holds the time every step took, its own writing aside.
+    report["seconds"] = clock.finish(&[
+        (
+            "registration",
+            (reg.seconds_search + reg.seconds_body_fit) as f64,
+        ),
+        ("stage1", out.report.stage1.seconds as f64),
+        ("stage2", out.report.stage2.seconds as f64),
+    ]);
+    let text = serde_json::to_string_pretty(&report).expect("report serialises");
+    smalpets_core::atomic::write_atomic(root.join("report.json"), text.as_bytes())?;
     let dest = staged.commit()?;
     if checkpoint.path.exists() {
         std::fs::remove_file(&checkpoint.path).with_context(|| {

@@ -44,6 +44,7 @@ pub mod events;
 mod fit;
 pub mod generators;
 pub mod mesh_out;
+mod phases;
 pub mod photo;
 pub mod picture;
 pub mod playback;
