@@ -3,10 +3,11 @@
 //! The avatar's body, shape kept, is fitted to each frame's outline: the first frame by
 //! the full pose search of `repose --target`, each later one from the frame before
 //! (`silhouette_fit::follow_pose`, held near it), then the whole track is smoothed over
-//! time. Writes `motion.toml` (a pose sequence, relative to the avatar's fitted pose, so
+//! time and each smoothed pose settled on its frame's outline by a short fit from it
+//! ([`SETTLE_ITERS`]). Writes `motion.toml` (a pose sequence, relative to the avatar's fitted pose, so
 //! it plays on any avatar), `overlay.gif` (each frame with the reposed avatar over it and
 //! the frame's outline in red) and `report.json` (per-frame silhouette IoU of the
-//! avatar's Gaussians against the frame's mask, after smoothing).
+//! avatar's Gaussians against the frame's mask, after smoothing and settling).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -68,6 +69,11 @@ pub struct Args {
 /// Weights of the smoothing pass over a frame and its neighbours (a frame's fit jitters
 /// by a few degrees where its outline leaves the pose open).
 const SMOOTH: [f32; 5] = [1.0, 2.0, 3.0, 2.0, 1.0];
+/// Steps of the pass that settles each smoothed pose on its frame's outline: the
+/// smoothing averages away what the outline shows as well as the jitter it leaves open
+/// (a trotting leg's swing over five frames), and a short fit from the smoothed pose,
+/// held near it, takes back what the outline shows and keeps the smoothing elsewhere.
+const SETTLE_ITERS: usize = 60;
 
 pub fn run(a: Args) -> anyhow::Result<()> {
     check_rate(a.fps, None)?;
@@ -136,10 +142,25 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         seen.push((photo, fg.mask));
         bar.inc(1);
     }
-    bar.finish_and_clear();
     let fit_s = start.elapsed().as_secs_f64();
-    let smooth = smoothed(&fits);
-
+    bar.set_prefix("settle");
+    bar.set_position(0);
+    let settle = FitSchedule {
+        fine_iters: SETTLE_ITERS,
+        offset_iters: 0,
+        ..schedule
+    };
+    let smooth = smoothed(&fits)
+        .iter()
+        .zip(&seen)
+        .map(|(p, (photo, mask))| {
+            let camera = photo_camera(photo.width(), photo.height());
+            let fit = follow_pose(&model, &camera, mask, &avatar, p, &settle)?;
+            bar.inc(1);
+            Ok(fit.params)
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    bar.finish_and_clear();
     let mut ious = Vec::with_capacity(frames.len());
     let mut overlay = Vec::with_capacity(frames.len());
     for ((photo, mask), params) in seen.iter().zip(&smooth) {
