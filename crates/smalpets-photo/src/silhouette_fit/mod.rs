@@ -8,10 +8,8 @@
 //!   [`smalpets_fit::silhouette`]'s, which the multi-view body fit of an asset shares.
 //!
 //! Schedule: a short coarse fit (64 px across the animal's box, global orientation,
-//! position and β) from every heading in every starting pose; the best three search
-//! where each leg, the head and the tail point ([`parts`]: a raised tail or a leg reaching
-//! forward is out of the coarse fit's reach) and are ranked again after a short
-//! refinement; the best is refined at 128 px with θ free (pose prior, or an L2 pull to the rest pose when the model has
+//! position and β) from every heading in every starting pose; the best by IoU is refined
+//! at 128 px with θ free (pose prior, or an L2 pull to the rest pose when the model has
 //! none); then offsets close the last gap between the body's outline and the mask's,
 //! held smooth by a Laplacian term — they are what lets the body-topology proxy reach
 //! the photo's silhouette where the SMAL shape space cannot (fur, a collar, a cartoon's
@@ -522,13 +520,11 @@ fn fine_rates(depth: f32, betas: f32) -> Rates {
     }
 }
 
-/// How many of the best coarse starts search their parts ([`parts`]): the coarse fit
-/// moves no joint, so a start's rank before the search says little about which heading
-/// explains a raised leg or a turned head. (On the 23 human masks of the photo and
-/// DAVIS tests the photo's body fit IoU went from 0.931 to 0.941 with the search, the
-/// trotting DAVIS dog's from 0.85 to 0.88: its raised tail.)
+/// How many of the best coarse starts of a pose fit search their parts ([`parts`]): the
+/// coarse fit moves no joint, so a start's rank before the search says little about
+/// which heading explains a raised leg or a turned head.
 const PART_SEARCHES: usize = 3;
-/// Steps of the short refinement each of the best starts gets before they are
+/// Steps of the short refinement each of a pose fit's best starts gets before they are
 /// ranked: straight after the part search, an orientation a little off still hides
 /// which start explains the outline.
 const RANK_ITERS: usize = 60;
@@ -616,36 +612,29 @@ fn search(
         }
     }
     ranked.sort_by(|a, b| b.0.iou.total_cmp(&a.0.iou));
-    // The best few starts search their parts and get a short refinement, and the best
-    // after that wins: by outline, and for an avatar's picture by colour as well.
-    let colours = match start.avatar {
-        Some((avatar, colours)) => {
-            if let Some((_, params)) = ranked.first() {
-                fine.rim = splats::rim_px(model, avatar, params, &fine.camera)?;
-            }
-            let (fw, fh) = (fine.camera.width(), fine.camera.height());
-            let boxed = image::imageops::crop_imm(colours, x0, y0, bw, bh).to_image();
-            let small =
-                image::imageops::resize(&boxed, fw, fh, image::imageops::FilterType::Triangle);
-            Some((avatar, small))
+    if let Some((avatar, colours)) = start.avatar {
+        // A pose fit to an avatar's picture: the best few starts search their parts, and
+        // the best after that, by outline and colour, wins.
+        if let Some((_, params)) = ranked.first() {
+            fine.rim = splats::rim_px(model, avatar, params, &fine.camera)?;
         }
-        None => None,
-    };
-    ranked.truncate(PART_SEARCHES);
-    for (score, params) in &mut ranked {
-        parts::search_parts(model, params, &fine.camera, &fine.mask, fine.rim)?;
-        let depth = params.transl[2].abs().max(1e-3);
-        let mut f = Fitter::new(model, params.clone(), family)?;
-        f.run(&fine, RANK_ITERS, (1.0, 0.5), fine_rates(depth, 0.0))?;
-        score.iou = f.iou(&fine)?;
-        if let Some((avatar, small)) = &colours {
+        let (fw, fh) = (fine.camera.width(), fine.camera.height());
+        let boxed = image::imageops::crop_imm(colours, x0, y0, bw, bh).to_image();
+        let small = &image::imageops::resize(&boxed, fw, fh, image::imageops::FilterType::Triangle);
+        ranked.truncate(PART_SEARCHES);
+        for (score, params) in &mut ranked {
+            parts::search_parts(model, params, &fine.camera, &fine.mask, fine.rim)?;
+            let depth = params.transl[2].abs().max(1e-3);
+            let mut f = Fitter::new(model, params.clone(), family)?;
+            f.run(&fine, RANK_ITERS, (1.0, 0.5), fine_rates(depth, 0.0))?;
+            let iou = f.iou(&fine)?;
             let colour =
                 splats::colour_error(model, avatar, &f.params, &fine.camera, small, &fine.mask)?;
-            score.iou -= W_COLOUR * colour;
+            score.iou = iou - W_COLOUR * colour;
+            *params = f.params;
         }
-        *params = f.params;
+        ranked.sort_by(|a, b| b.0.iou.total_cmp(&a.0.iou));
     }
-    ranked.sort_by(|a, b| b.0.iou.total_cmp(&a.0.iou));
     let (winner, params) = ranked.into_iter().next().ok_or(PhotoError::NoHypothesis)?;
     let (params, verts, iou) = refined(model, params, family, &fine, schedule, start.shape)?;
     Ok(BodyFit {

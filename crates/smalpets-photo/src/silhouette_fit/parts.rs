@@ -1,6 +1,6 @@
-//! A discrete search over where each movable part points, for a fit whose target may be
-//! far from every start (a photo's or `repose --target`'s: a leg raised, the head
-//! turned, the tail up). Gradient descent on a silhouette cannot find these: a body leg hanging
+//! A discrete search over where each movable part points, for a pose fit whose target
+//! may be far from every start (`repose --target`: a leg raised, the head turned, the
+//! tail up). Gradient descent on a silhouette cannot find these: a body leg hanging
 //! straight down where the target's leg reaches forward has no gradient towards an
 //! outline it does not touch (the multi-view body fit's leg search meets the same:
 //! `smalpets_fit::body_fit`). So each part in turn tries a grid of rotations of its top
