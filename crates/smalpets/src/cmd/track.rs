@@ -4,8 +4,8 @@
 //! the full pose search of `repose --target`, each later one from the frame before
 //! (`silhouette_fit::follow_pose`, held near it), then the whole track is smoothed over
 //! time and each smoothed pose settled on its frame's outline by a short fit from it
-//! ([`SETTLE_ITERS`]). Writes `motion.toml` (a pose sequence, relative to the avatar's fitted pose, so
-//! it plays on any avatar), `overlay.gif` (each frame with the reposed avatar over it and
+//! ([`SETTLE_ITERS`]). Writes `motion.toml` (a pose sequence, relative to the avatar's
+//! fitted pose, so it plays on any avatar), `overlay.gif` (each frame with the reposed avatar over it and
 //! the frame's outline in red) and `report.json` (per-frame silhouette IoU of the
 //! avatar's Gaussians against the frame's mask, after smoothing and settling).
 
@@ -142,7 +142,6 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         seen.push((photo, fg.mask));
         bar.inc(1);
     }
-    let fit_s = start.elapsed().as_secs_f64();
     bar.set_prefix("settle");
     bar.set_position(0);
     let settle = FitSchedule {
@@ -161,6 +160,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
     bar.finish_and_clear();
+    let fit_s = start.elapsed().as_secs_f64();
     let mut ious = Vec::with_capacity(frames.len());
     let mut overlay = Vec::with_capacity(frames.len());
     for ((photo, mask), params) in seen.iter().zip(&smooth) {
