@@ -8,9 +8,11 @@
 //!   [`smalpets_fit::silhouette`]'s, which the multi-view body fit of an asset shares.
 //!
 //! Schedule: a short coarse fit (64 px across the animal's box, global orientation,
-//! position and β) from every heading in every starting pose; the best by IoU is refined
-//! at 128 px with θ free (pose prior, or an L2 pull to the rest pose when the model has
-//! none); then offsets close the last gap between the body's outline and the mask's,
+//! position and β) from every heading in every starting pose; the best three by IoU get
+//! a short refinement at 128 px with θ free (pose prior, or an L2 pull to the rest pose
+//! when the model has none) and are ranked again, by IoU and ground contact; the best
+//! searches where each leg, the head and the tail point ([`parts`]: a raised tail is out
+//! of gradient descent's reach) and is refined further; then offsets close the last gap between the body's outline and the mask's,
 //! held smooth by a Laplacian term — they are what lets the body-topology proxy reach
 //! the photo's silhouette where the SMAL shape space cannot (fur, a collar, a cartoon's
 //! proportions). Throughout, two terms settle what one view leaves open: the body's up
@@ -417,6 +419,21 @@ impl<'m> Fitter<'m> {
         );
         Ok(hard_iou(&self.grown, &target.mask))
     }
+
+    /// The ground term of the body [`Fitter::iou`] last posed, as the fit weighs it.
+    fn ground_penalty(&self) -> f32 {
+        let joints = &self.lbs.posed().joints;
+        let mut unused = vec![0.0; joints.len()];
+        let up = hypotheses::scene_up().to_array();
+        ground_loss(
+            joints,
+            &self.feet,
+            up,
+            self.feet_norm,
+            W_GROUND,
+            &mut unused,
+        )
+    }
 }
 
 fn axpy(a: f32, x: &[f32], y: &mut [f32]) {
@@ -520,13 +537,16 @@ fn fine_rates(depth: f32, betas: f32) -> Rates {
     }
 }
 
-/// How many of the best coarse starts of a pose fit search their parts ([`parts`]): the
-/// coarse fit moves no joint, so a start's rank before the search says little about
-/// which heading explains a raised leg or a turned head.
+/// How many of the best coarse starts are refined a little and ranked again (a pose
+/// fit's after searching their parts, [`parts`]): the coarse fit moves no joint, so a
+/// start's rank before says little about which heading explains a raised leg or a
+/// turned head. (A photo's best start then searches its parts: on the 23 human masks of
+/// the photo and DAVIS tests, the body IoU went from 0.931 to 0.939, the trotting DAVIS
+/// dog's last frame from 0.81 to 0.87.)
 const PART_SEARCHES: usize = 3;
-/// Steps of the short refinement each of a pose fit's best starts gets before they are
-/// ranked: straight after the part search, an orientation a little off still hides
-/// which start explains the outline.
+/// Steps of the short refinement each of the best starts gets before they are ranked:
+/// straight after a part search, an orientation a little off still hides which start
+/// explains the outline.
 const RANK_ITERS: usize = 60;
 /// Weight of the colour error against the outline's IoU in ranking a pose fit's starts.
 const W_COLOUR: f32 = 0.5;
@@ -612,30 +632,86 @@ fn search(
         }
     }
     ranked.sort_by(|a, b| b.0.iou.total_cmp(&a.0.iou));
-    if let Some((avatar, colours)) = start.avatar {
-        // A pose fit to an avatar's picture: the best few starts search their parts, and
-        // the best after that, by outline and colour, wins.
-        if let Some((_, params)) = ranked.first() {
-            fine.rim = splats::rim_px(model, avatar, params, &fine.camera)?;
+    // The best few starts get a short refinement at the fine size and are ranked again:
+    // an avatar's picture after each has searched its parts, by outline and colour; a
+    // photo by outline and ground contact, and then its best start searches its parts.
+    let colours = match start.avatar {
+        Some((avatar, colours)) => {
+            if let Some((_, params)) = ranked.first() {
+                fine.rim = splats::rim_px(model, avatar, params, &fine.camera)?;
+            }
+            let (fw, fh) = (fine.camera.width(), fine.camera.height());
+            let boxed = image::imageops::crop_imm(colours, x0, y0, bw, bh).to_image();
+            let small =
+                image::imageops::resize(&boxed, fw, fh, image::imageops::FilterType::Triangle);
+            Some((avatar, small))
         }
-        let (fw, fh) = (fine.camera.width(), fine.camera.height());
-        let boxed = image::imageops::crop_imm(colours, x0, y0, bw, bh).to_image();
-        let small = &image::imageops::resize(&boxed, fw, fh, image::imageops::FilterType::Triangle);
-        ranked.truncate(PART_SEARCHES);
-        for (score, params) in &mut ranked {
-            parts::search_parts(model, params, &fine.camera, &fine.mask, fine.rim)?;
-            let depth = params.transl[2].abs().max(1e-3);
-            let mut f = Fitter::new(model, params.clone(), family)?;
-            f.run(&fine, RANK_ITERS, (1.0, 0.5), fine_rates(depth, 0.0))?;
-            let iou = f.iou(&fine)?;
-            let colour =
-                splats::colour_error(model, avatar, &f.params, &fine.camera, small, &fine.mask)?;
-            score.iou = iou - W_COLOUR * colour;
-            *params = f.params;
+        None => None,
+    };
+    // A short refinement of a start at the fine size, and its rank there.
+    let ranked_fit = |params: BodyParams| -> Result<(f32, BodyParams), PhotoError> {
+        let depth = params.transl[2].abs().max(1e-3);
+        let mut f = Fitter::new(model, params, family)?;
+        f.run(
+            &fine,
+            RANK_ITERS,
+            (1.0, 0.5),
+            fine_rates(depth, shape_rate(0.04)),
+        )?;
+        let iou = f.iou(&fine)?;
+        let rank = match &colours {
+            Some((avatar, small)) => {
+                iou - W_COLOUR
+                    * splats::colour_error(
+                        model,
+                        avatar,
+                        &f.params,
+                        &fine.camera,
+                        small,
+                        &fine.mask,
+                    )?
+            }
+            None => iou - f.ground_penalty(),
+        };
+        Ok((rank, f.params))
+    };
+    let search = |params: &mut BodyParams| {
+        parts::search_parts(model, params, &fine.camera, &fine.mask, fine.rim)
+    };
+    ranked.truncate(PART_SEARCHES);
+    let mut candidates = Vec::with_capacity(ranked.len() + 1);
+    for (score, mut params) in ranked {
+        if colours.is_some() {
+            search(&mut params)?;
         }
-        ranked.sort_by(|a, b| b.0.iou.total_cmp(&a.0.iou));
+        let (rank, params) = ranked_fit(params)?;
+        let score = HypothesisScore { iou: rank, ..score };
+        candidates.push((score, params));
     }
-    let (winner, params) = ranked.into_iter().next().ok_or(PhotoError::NoHypothesis)?;
+    candidates.sort_by(|a, b| b.0.iou.total_cmp(&a.0.iou));
+    if colours.is_none()
+        && let Some((best, aligned)) = candidates.first()
+    {
+        // Refined first, so that the search does not bend a leg to make up for an
+        // orientation a little off; and after the ranking, so that it does not pick the
+        // start: a sitting start whose legs it unfolds mimics a standing one (the
+        // synthetic case of `tests/synthetic_fit.rs` then lands 23° off its heading).
+        let mut searched = aligned.clone();
+        if search(&mut searched)? > 0 {
+            let (rank, searched) = ranked_fit(searched)?;
+            if rank > best.iou {
+                let score = HypothesisScore {
+                    iou: rank,
+                    ..best.clone()
+                };
+                candidates.insert(0, (score, searched));
+            }
+        }
+    }
+    let (winner, params) = candidates
+        .into_iter()
+        .next()
+        .ok_or(PhotoError::NoHypothesis)?;
     let (params, verts, iou) = refined(model, params, family, &fine, schedule, start.shape)?;
     Ok(BodyFit {
         params,
