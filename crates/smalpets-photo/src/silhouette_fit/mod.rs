@@ -11,13 +11,14 @@
 //! position and β) from every heading in every starting pose; the best three by IoU get
 //! a short refinement at 128 px with θ free (pose prior, or an L2 pull to the rest pose
 //! when the model has none) and are ranked again, by IoU and ground contact; the best
-//! searches where each leg, the head and the tail point ([`parts`]: a raised tail is out
-//! of gradient descent's reach) and is refined further; then offsets close the last gap between the body's outline and the mask's,
-//! held smooth by a Laplacian term — they are what lets the body-topology proxy reach
-//! the photo's silhouette where the SMAL shape space cannot (fur, a collar, a cartoon's
-//! proportions). Throughout, two terms settle what one view leaves open: the body's up
-//! stays near the scene's (no lean), and it stands on the ground, feet level and nothing
-//! below them ([`loss::ground_loss`]). Optional 2D keypoints ([`crate::keypoints`]) add a
+//! searches where each leg, the head and the tail point (`parts`: a raised tail is out
+//! of gradient descent's reach) and is refined further; then offsets close the last
+//! gap between the body's outline and the mask's, held smooth by a Laplacian term —
+//! they are what lets the body-topology proxy reach the photo's silhouette where the
+//! SMAL shape space cannot (fur, a collar, a cartoon's proportions). Throughout, two
+//! terms settle what one view leaves open: the body's up stays near the scene's (no
+//! lean), and it stands on the ground, feet level and nothing below them
+//! ([`loss::ground_loss`]). Optional 2D keypoints ([`crate::keypoints`]) add a
 //! reprojection term on the joints.
 //!
 //! World space is the photo camera's space (OpenCV axes), so the posed body comes out
