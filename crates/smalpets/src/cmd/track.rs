@@ -5,9 +5,10 @@
 //! (`silhouette_fit::follow_pose`, held near it), then the whole track is smoothed over
 //! time and each smoothed pose settled on its frame's outline by a short fit from it
 //! ([`SETTLE_ITERS`]). Writes `motion.toml` (a pose sequence, relative to the avatar's
-//! fitted pose, so it plays on any avatar), `overlay.gif` (each frame with the reposed avatar over it and
-//! the frame's outline in red) and `report.json` (per-frame silhouette IoU of the
-//! avatar's Gaussians against the frame's mask, after smoothing and settling).
+//! fitted pose, so it plays on any avatar), `overlay.gif` (each frame with the reposed
+//! avatar over it and the frame's outline in red) and `report.json` (per-frame
+//! silhouette IoU of the avatar's Gaussians against the frame's mask, after smoothing
+//! and settling).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
