@@ -17,6 +17,7 @@
 //! on its layout.
 
 use std::num::NonZero;
+use std::sync::OnceLock;
 
 use glam::Vec3;
 use kiddo::SquaredEuclidean;
@@ -74,9 +75,87 @@ pub struct MeshDistance<'a> {
     verts: &'a [f32],
     faces: &'a [[u32; 3]],
     tree: kiddo::ImmutableKdTree<f32, 3>,
-    /// The farthest any face's vertex lies from its centroid: a face with a point
-    /// within `d` of a query has its centroid within `d + reach` of it.
+    /// The faces grouped by reach, for [`Self::closest_exact`]; built on its first call.
+    by_reach: OnceLock<Vec<ReachClass>>,
+}
+
+/// Faces whose reach (the farthest of their vertices from their centroid) is at most
+/// `reach`, indexed by centroid: a face with a point within `d` of a query has its
+/// centroid within `d + reach` of it. One class for the whole mesh would search every
+/// query out to the mesh's largest face, and a posed body stretches a few faces at
+/// its joints several times past the rest (the exact queries of the animation check
+/// spent nine tenths of its time on the faces that radius took in); so the faces are
+/// split into classes of doubling reach, each searched out to its own.
+struct ReachClass {
+    tree: kiddo::ImmutableKdTree<f32, 3>,
+    faces: Vec<u32>,
     reach: f32,
+}
+
+/// Face centroid and reach (the farthest of its vertices from the centroid).
+fn centroid_and_reach(verts: &[f32], f: [u32; 3]) -> (Vec3, f32) {
+    let corners = f.map(|k| vertex(verts, k));
+    let c = (corners[0] + corners[1] + corners[2]) / 3.0;
+    let reach = corners
+        .iter()
+        .map(|&v| (v - c).length())
+        .fold(0.0, f32::max);
+    (c, reach)
+}
+
+/// Reach classes beyond the first: the last one spans every reach past
+/// 2^(`REACH_CLASSES` − 1) × the median (and faces without a finite reach).
+const REACH_CLASSES: usize = 24;
+
+/// The reach classes of a mesh: the first holds the faces up to the median reach,
+/// class k those up to 2^k × the median; each is searched out to the largest reach
+/// it holds, so the split only speeds the query, it never changes the answer.
+fn reach_classes(verts: &[f32], faces: &[[u32; 3]]) -> Vec<ReachClass> {
+    let faces: Vec<(Vec3, f32)> = faces
+        .iter()
+        .map(|&f| centroid_and_reach(verts, f))
+        .collect();
+    let mut reaches: Vec<f32> = faces.iter().map(|f| f.1).collect();
+    reaches.sort_by(f32::total_cmp);
+    let median = reaches
+        .get(reaches.len() / 2)
+        .copied()
+        .filter(|r| r.is_finite())
+        .unwrap_or(0.0)
+        .max(f32::MIN_POSITIVE);
+    let class_of = |r: f32| {
+        if r <= median {
+            0
+        } else if r.is_finite() {
+            ((r / median).log2().ceil() as usize).min(REACH_CLASSES)
+        } else {
+            REACH_CLASSES
+        }
+    };
+    let mut members = vec![Vec::new(); REACH_CLASSES + 1];
+    for (i, &(_, r)) in faces.iter().enumerate() {
+        members[class_of(r)].push(i as u32);
+    }
+    members
+        .into_iter()
+        .filter(|m| !m.is_empty())
+        .map(|m| {
+            let reach = m
+                .iter()
+                .map(|&i| faces[i as usize].1)
+                .fold(
+                    0.0,
+                    |a: f32, r| if r.is_nan() { f32::INFINITY } else { a.max(r) },
+                );
+            let centroids: Vec<[f32; 3]> =
+                m.iter().map(|&i| faces[i as usize].0.to_array()).collect();
+            ReachClass {
+                tree: kiddo::ImmutableKdTree::new_from_slice(&centroids),
+                faces: m,
+                reach,
+            }
+        })
+        .collect()
 }
 
 /// Where a point's closest surface point is.
@@ -90,24 +169,16 @@ pub struct SurfacePoint {
 impl<'a> MeshDistance<'a> {
     /// Indexes the mesh (`verts` flat `V × 3`).
     pub fn new(verts: &'a [f32], faces: &'a [[u32; 3]]) -> Self {
-        let mut reach = 0.0f32;
         let centroids: Vec<[f32; 3]> = faces
             .iter()
-            .map(|f| {
-                let corners = f.map(|k| vertex(verts, k));
-                let c = (corners[0] + corners[1] + corners[2]) / 3.0;
-                for v in corners {
-                    reach = reach.max((v - c).length());
-                }
-                c.to_array()
-            })
+            .map(|&f| centroid_and_reach(verts, f).0.to_array())
             .collect();
         let tree = kiddo::ImmutableKdTree::new_from_slice(&centroids);
         Self {
             verts,
             faces,
             tree,
-            reach,
+            by_reach: OnceLock::new(),
         }
     }
 
@@ -132,17 +203,22 @@ impl<'a> MeshDistance<'a> {
 
     /// The closest surface point to `p` over every face: [`Self::closest`], then each
     /// face whose centroid is near enough to hold a closer point (within the distance
-    /// found plus the mesh's largest centroid-to-vertex reach). For measures, where a
-    /// missed face reads as drift that did not happen; the training terms keep the
-    /// candidate query, which is the cost of their steps.
+    /// found plus the largest centroid-to-vertex reach of its [`ReachClass`]). For
+    /// measures, where a missed face reads as drift that did not happen; the training
+    /// terms keep the candidate query, which is the cost of their steps.
     pub fn closest_exact(&self, p: Vec3) -> SurfacePoint {
         let mut best = self.closest(p);
-        let r = best.distance + self.reach;
-        for nb in self
-            .tree
-            .within_unsorted::<SquaredEuclidean>(&p.to_array(), r * r)
-        {
-            self.try_face(p, nb.item as u32, &mut best);
+        let classes = self
+            .by_reach
+            .get_or_init(|| reach_classes(self.verts, self.faces));
+        for class in classes {
+            let r = best.distance + class.reach;
+            for nb in class
+                .tree
+                .within_unsorted::<SquaredEuclidean>(&p.to_array(), r * r)
+            {
+                self.try_face(p, class.faces[nb.item as usize], &mut best);
+            }
         }
         best
     }
@@ -291,10 +367,16 @@ mod tests {
         );
         assert_eq!(exact.face, 0);
         assert!((exact.distance - 0.05).abs() < 1e-5, "{}", exact.distance);
-        // On points of every kind the exact query is never farther than brute force.
-        let mut r = seeded(3);
+        assert_exact_is_brute_force(&v, &f, 3.0, 3);
+    }
+
+    /// On 200 random points over `extent`, the exact query finds the brute-force
+    /// distance.
+    fn assert_exact_is_brute_force(v: &[f32], f: &[[u32; 3]], extent: f32, seed: u64) {
+        let md = MeshDistance::new(v, f);
+        let mut r = seeded(seed);
         for _ in 0..200 {
-            let p = Vec3::new(r.random(), r.random(), r.random()) * 3.0 - Vec3::splat(0.5);
+            let p = (Vec3::new(r.random(), r.random(), r.random()) - Vec3::splat(0.2)) * extent;
             let brute = (0..f.len() as u32)
                 .map(|face| {
                     let mut b = SurfacePoint {
@@ -309,6 +391,30 @@ mod tests {
             let got = md.closest_exact(p).distance;
             assert!((got - brute).abs() < 1e-6, "{got} vs brute force {brute}");
         }
+    }
+
+    /// Faces spread over three orders of magnitude in size fall into many reach
+    /// classes, and the query still finds the nearest of them all.
+    #[test]
+    fn the_exact_query_matches_brute_force_over_faces_of_every_size() {
+        let mut r = seeded(11);
+        let (mut v, mut f) = (Vec::new(), Vec::new());
+        for k in 0..400u32 {
+            let size = 10f32.powf(r.random::<f32>() * 3.0 - 2.5);
+            let c = Vec3::new(r.random(), r.random(), r.random());
+            for _ in 0..3 {
+                let d = Vec3::new(r.random(), r.random(), r.random()) - Vec3::splat(0.5);
+                v.extend_from_slice(&(c + size * d).to_array());
+            }
+            f.push([3 * k, 3 * k + 1, 3 * k + 2]);
+        }
+        let classes = reach_classes(&v, &f);
+        assert!(classes.len() >= 4, "{} classes", classes.len());
+        assert_eq!(
+            classes.iter().map(|c| c.faces.len()).sum::<usize>(),
+            f.len()
+        );
+        assert_exact_is_brute_force(&v, &f, 1.5, 5);
     }
 
     #[test]
