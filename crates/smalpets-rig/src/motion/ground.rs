@@ -296,16 +296,26 @@ pub fn settle(
                 let posed = lbs.forward(model, f)?;
                 let now = ground.paws(&posed.verts);
                 let joints = posed.joints.clone();
-                for (p, (a, &(paw, leg))) in anchors.iter().zip(&ground.legs).enumerate() {
-                    if let (Some(leg), Some(a)) = (leg, a) {
+                let moves: Vec<_> = anchors
+                    .iter()
+                    .zip(&ground.legs)
+                    .enumerate()
+                    .filter_map(|(p, (a, &(paw, leg)))| {
+                        let (leg, a) = (leg?, a.as_ref()?);
                         let lift = if paws[p].0 <= PLANTED {
                             a.0 - now[p].0
                         } else {
                             0.0
                         };
                         let by = hold[p] * (a.1 - now[p].1) + lift * ground.body * ground.up;
-                        reach(f, model, &joints, leg, paw, by);
-                    }
+                        Some((leg, paw, by))
+                    })
+                    .collect();
+                if moves.iter().all(|m| m.2.length() <= LOCKED * ground.body) {
+                    break;
+                }
+                for (leg, paw, by) in moves {
+                    reach(f, model, &joints, leg, paw, by);
                 }
             }
         }
@@ -324,8 +334,14 @@ pub fn settle(
     Ok(())
 }
 
-/// Rounds of the per-leg lock per frame (each poses the body once).
-const LOCK_ROUNDS: usize = 2;
+/// Most rounds of the per-leg lock per frame (each poses the body once): a linearised
+/// step undershoots a paw the motion carries far in one frame (the SPAR3D tabby's fit,
+/// its front paw lifting off at the end of `dig`: 0.0245 body lengths of slide after 2
+/// rounds, 0.0037 after 6).
+const LOCK_ROUNDS: usize = 6;
+/// Body lengths within which every held paw counts as back on its spot, which ends the
+/// rounds early.
+const LOCKED: f32 = 1e-4;
 
 /// Turns the leg joints `(top, mid)` of `f` by the least rotations (about their own
 /// positions, damped least squares on the linearisation) that move joint `paw` by `by`
