@@ -413,3 +413,25 @@ fn a_sitting_avatar_steps_with_its_front_legs_and_keeps_its_haunches_folded() {
         assert!(q.paw_slide < 0.005, "{name}: {q:?}");
     }
 }
+
+#[test]
+fn a_planted_paw_the_motion_swings_in_one_frame_is_locked_back_on_its_spot() {
+    let m = quadruped::builtin();
+    let base = dog();
+    let avatar = surface_avatar(m, &base, 1500, 3).unwrap();
+    let mut driver = Driver::new(m, &avatar).unwrap();
+    // The left front leg swings 10° forward (or back) within one frame at 24 fps and
+    // stays there, its paw on the floor: the leg's lock takes the step up. Its
+    // linearised rounds run until the paw is back (measured: at most 2.6e-5 body
+    // lengths of slide; 1.4e-4 to 3.9e-4 with the 2 fixed rounds it had before).
+    for deg in [-10, 10] {
+        let key = format!("pose = {{ left_front_leg = [0, {deg}, 0] }}");
+        let text = format!(
+            "duration = 0.5\n[[key]]\ntime = 0.0\n[[key]]\ntime = 0.04\nease = \"linear\"\n{key}\n[[key]]\ntime = 0.5\n{key}\n"
+        );
+        let swing =
+            motion::Motion::from_toml("swing", &text, std::path::Path::new("swing.toml")).unwrap();
+        let q = measure(&mut driver, &swing, 24.0, 48, 500).unwrap();
+        assert!(q.paw_slide < 1e-4, "{deg}°: {q:?}");
+    }
+}
