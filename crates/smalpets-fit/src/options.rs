@@ -166,11 +166,17 @@ impl FitOptions {
         // `default`'s Stage I is 3000 iterations: at 2000 the InstantMesh cartoon cat's
         // bound Gaussians were still learning (held-out 25.88 dB, 26.33 at 3000), below
         // the paper's 26.6 dB that the body fit is held to.
-        let (stage1_iters, stage2_iters, densify_until, image_size, sh_degree) = match preset {
-            Preset::Fast => (150, 150, 100, 64, 0),
-            Preset::Default => (3000, 4000, 2500, 128, 1),
-            Preset::Paper => (15_000, 25_000, 15_000, 512, 3),
-        };
+        // `default` binds 2 Gaussians per face, not the 4 of GaussianDog's 512² config:
+        // at 128 px a face of the body covers about a pixel. Measured at 4 → 2 on the
+        // SPAR3D horse, the SPAR3D tabby and the InstantMesh cat: Stage I held-out PSNR
+        // 27.32 / 29.60 / 27.62 → 27.24 / 29.44 / 27.90 dB, Stage II 36.34 / 36.64 / 36.54
+        // → 36.19 / 36.52 / 36.43 dB, and both stages' time down by about a third.
+        let (stage1_iters, stage2_iters, densify_until, image_size, sh_degree, per_face) =
+            match preset {
+                Preset::Fast => (150, 150, 100, 64, 0, 4),
+                Preset::Default => (3000, 4000, 2500, 128, 1, 2),
+                Preset::Paper => (15_000, 25_000, 15_000, 512, 3, 4),
+            };
         Self {
             preset,
             registration: RegistrationOptions::for_preset(preset),
@@ -180,7 +186,7 @@ impl FitOptions {
             densify_every: if preset == Preset::Fast { 50 } else { 100 },
             opacity_reset_every: 3000,
             densify: DensifyOptions::default(),
-            gaussians_per_face: 4,
+            gaussians_per_face: per_face,
             sh_degree,
             sh_raise_every: 1000,
             image_size,
