@@ -203,7 +203,7 @@ impl<'a> MeshDistance<'a> {
 
     /// The closest surface point to `p` over every face: [`Self::closest`], then each
     /// face whose centroid is near enough to hold a closer point (within the distance
-    /// found plus the largest centroid-to-vertex reach of its [`ReachClass`]). For
+    /// found plus the largest centroid-to-vertex reach of its reach class). For
     /// measures, where a missed face reads as drift that did not happen; the training
     /// terms keep the candidate query, which is the cost of their steps.
     pub fn closest_exact(&self, p: Vec3) -> SurfacePoint {
