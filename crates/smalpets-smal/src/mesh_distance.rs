@@ -104,7 +104,7 @@ fn centroid_and_reach(verts: &[f32], f: [u32; 3]) -> (Vec3, f32) {
 }
 
 /// Reach classes beyond the first: the last one spans every reach past
-/// 2^(`REACH_CLASSES` − 1) × the median (and faces without a finite reach).
+/// 2^(`REACH_CLASSES` − 1) × the median.
 const REACH_CLASSES: usize = 24;
 
 /// The reach classes of a mesh: the first holds the faces up to the median reach,
@@ -123,15 +123,8 @@ fn reach_classes(verts: &[f32], faces: &[[u32; 3]]) -> Vec<ReachClass> {
         .filter(|r| r.is_finite())
         .unwrap_or(0.0)
         .max(f32::MIN_POSITIVE);
-    let class_of = |r: f32| {
-        if r <= median {
-            0
-        } else if r.is_finite() {
-            ((r / median).log2().ceil() as usize).min(REACH_CLASSES)
-        } else {
-            REACH_CLASSES
-        }
-    };
+    // An infinite reach saturates into the last class.
+    let class_of = |r: f32| ((r / median).log2().ceil().max(0.0) as usize).min(REACH_CLASSES);
     let mut members = vec![Vec::new(); REACH_CLASSES + 1];
     for (i, &(_, r)) in faces.iter().enumerate() {
         members[class_of(r)].push(i as u32);
@@ -140,13 +133,7 @@ fn reach_classes(verts: &[f32], faces: &[[u32; 3]]) -> Vec<ReachClass> {
         .into_iter()
         .filter(|m| !m.is_empty())
         .map(|m| {
-            let reach = m
-                .iter()
-                .map(|&i| faces[i as usize].1)
-                .fold(
-                    0.0,
-                    |a: f32, r| if r.is_nan() { f32::INFINITY } else { a.max(r) },
-                );
+            let reach = m.iter().map(|&i| faces[i as usize].1).fold(0.0, f32::max);
             let centroids: Vec<[f32; 3]> =
                 m.iter().map(|&i| faces[i as usize].0.to_array()).collect();
             ReachClass {
@@ -376,7 +363,7 @@ mod tests {
         let md = MeshDistance::new(v, f);
         let mut r = seeded(seed);
         for _ in 0..200 {
-            let p = (Vec3::new(r.random(), r.random(), r.random()) - Vec3::splat(0.2)) * extent;
+            let p = Vec3::new(r.random(), r.random(), r.random()) * extent - Vec3::splat(0.5);
             let brute = (0..f.len() as u32)
                 .map(|face| {
                     let mut b = SurfacePoint {
