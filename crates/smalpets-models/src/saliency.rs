@@ -74,9 +74,12 @@ impl SaliencyNet {
             path: path.to_path_buf(),
             source,
         })?;
-        let spec = MODELS.iter().find(|m| m.bytes == bytes.len() as u64);
-        if let Some(spec) = spec {
-            verify(path, spec, &bytes)?;
+        let spec = MODELS.iter().find_map(|m| {
+            let f = m.files.iter().find(|f| f.bytes == bytes.len() as u64)?;
+            Some((m, f))
+        });
+        if let Some((spec, file)) = spec {
+            verify(path, spec, file, &bytes)?;
         }
         let onnx = |source| ModelError::Onnx {
             path: path.to_path_buf(),
@@ -93,7 +96,7 @@ impl SaliencyNet {
         Ok(SaliencyNet {
             plan,
             path: path.to_path_buf(),
-            name: spec.map_or("own model", |s| s.name),
+            name: spec.map_or("own model", |s| s.0.name),
         })
     }
 

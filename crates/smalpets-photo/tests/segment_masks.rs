@@ -79,7 +79,7 @@ fn automatic_masks_match_the_human_masks() {
     for c in &cases {
         for rect in [None, Some(grown_box(&c.truth))] {
             let t = Instant::now();
-            let got = foreground(&c.photo, None, rect, &[], Path::new(&c.name));
+            let got = foreground(&c.photo, None, rect, &[], None, Path::new(&c.name));
             let ms = t.elapsed().as_secs_f64() * 1e3;
             let score = match &got {
                 Ok(f) => iou(&f.mask, &c.truth, c.ignore.as_ref()),

@@ -49,7 +49,7 @@ fn a_real_alpha_channel_is_the_mask() {
         "testdata/images/tiger_white_lying__rembg_animal-1.out_rgba.png",
     ] {
         let photo = rgba(rel);
-        let f = foreground(&photo, None, None, &[], Path::new(rel)).unwrap();
+        let f = foreground(&photo, None, None, &[], None, Path::new(rel)).unwrap();
         assert_eq!(f.method, ForegroundMethod::Alpha);
         for (m, p) in f.mask.pixels().zip(photo.pixels()) {
             assert_eq!(m[0], if p[3] >= 128 { 255 } else { 0 }, "{rel}");
@@ -73,7 +73,7 @@ fn a_given_mask_is_used_when_the_photo_is_opaque_and_alpha_wins_over_it() {
             30
         }])
     });
-    let f = foreground(&photo, Some(&soft), None, &[], Path::new("discs.png")).unwrap();
+    let f = foreground(&photo, Some(&soft), None, &[], None, Path::new("discs.png")).unwrap();
     assert_eq!(f.method, ForegroundMethod::GivenMask);
     assert_eq!(f.mask, truth);
 
@@ -81,7 +81,15 @@ fn a_given_mask_is_used_when_the_photo_is_opaque_and_alpha_wins_over_it() {
     for (x, _, p) in cut_out.enumerate_pixels_mut() {
         p[3] = if x < 48 { 255 } else { 0 };
     }
-    let f = foreground(&cut_out, Some(&soft), None, &[], Path::new("cut_out.png")).unwrap();
+    let f = foreground(
+        &cut_out,
+        Some(&soft),
+        None,
+        &[],
+        None,
+        Path::new("cut_out.png"),
+    )
+    .unwrap();
     assert_eq!(f.method, ForegroundMethod::Alpha);
     assert!(
         f.mask
@@ -92,11 +100,27 @@ fn a_given_mask_is_used_when_the_photo_is_opaque_and_alpha_wins_over_it() {
     // Translucent everywhere (alpha ≥ 128) is no cut-out: the given mask is used.
     let mut veiled = photo.clone();
     veiled.pixels_mut().for_each(|p| p[3] = 200);
-    let f = foreground(&veiled, Some(&soft), None, &[], Path::new("veiled.png")).unwrap();
+    let f = foreground(
+        &veiled,
+        Some(&soft),
+        None,
+        &[],
+        None,
+        Path::new("veiled.png"),
+    )
+    .unwrap();
     assert_eq!(f.method, ForegroundMethod::GivenMask);
     // Fully transparent: an alpha channel with nothing in it.
     veiled.pixels_mut().for_each(|p| p[3] = 0);
-    let e = foreground(&veiled, Some(&soft), None, &[], Path::new("ghost.png")).unwrap_err();
+    let e = foreground(
+        &veiled,
+        Some(&soft),
+        None,
+        &[],
+        None,
+        Path::new("ghost.png"),
+    )
+    .unwrap_err();
     assert!(
         e.to_string()
             .starts_with("ghost.png: its alpha channel is fully transparent"),
@@ -116,7 +140,7 @@ fn automatic_segmentation_finds_one_disc_with_and_without_a_rectangle() {
             h: 80,
         }),
     ] {
-        let f = foreground(&photo, None, rect, &[], Path::new("disc.png")).unwrap();
+        let f = foreground(&photo, None, rect, &[], None, Path::new("disc.png")).unwrap();
         assert_eq!(
             f.method,
             ForegroundMethod::Auto {
@@ -132,7 +156,7 @@ fn automatic_segmentation_finds_one_disc_with_and_without_a_rectangle() {
 #[test]
 fn two_separate_animals_are_refused() {
     let (photo, _) = discs(200, 100, &[(50.0, 50.0), (150.0, 50.0)], 22.0);
-    let e = foreground(&photo, None, None, &[], Path::new("two.png")).unwrap_err();
+    let e = foreground(&photo, None, None, &[], None, Path::new("two.png")).unwrap_err();
     assert!(matches!(e, PhotoError::SeveralAnimals { .. }), "{e}");
     let msg = e.to_string();
     assert!(
@@ -145,7 +169,7 @@ fn two_separate_animals_are_refused() {
 fn bad_input_gets_a_sentence_naming_the_photo() {
     let (photo, _) = discs(96, 64, &[(48.0, 32.0)], 16.0);
     let other = GrayImage::new(64, 96);
-    let e = foreground(&photo, Some(&other), None, &[], Path::new("cat.jpg")).unwrap_err();
+    let e = foreground(&photo, Some(&other), None, &[], None, Path::new("cat.jpg")).unwrap_err();
     assert!(matches!(e, PhotoError::MaskSize { .. }));
     assert_eq!(
         e.to_string(),
@@ -153,14 +177,14 @@ fn bad_input_gets_a_sentence_naming_the_photo() {
     );
 
     let tiny = RgbaImage::from_pixel(20, 64, Rgba([9, 9, 9, 255]));
-    let e = foreground(&tiny, None, None, &[], Path::new("tiny.png")).unwrap_err();
+    let e = foreground(&tiny, None, None, &[], None, Path::new("tiny.png")).unwrap_err();
     assert!(
         matches!(e, PhotoError::TooSmall { w: 20, h: 64, .. }),
         "{e}"
     );
 
     let uniform = RgbaImage::from_pixel(64, 48, Rgba([120, 130, 140, 255]));
-    let e = foreground(&uniform, None, None, &[], Path::new("wall.png")).unwrap_err();
+    let e = foreground(&uniform, None, None, &[], None, Path::new("wall.png")).unwrap_err();
     assert!(matches!(e, PhotoError::NoForeground { .. }), "{e}");
     assert!(
         e.to_string()
@@ -168,7 +192,7 @@ fn bad_input_gets_a_sentence_naming_the_photo() {
     );
 
     let empty = GrayImage::new(96, 64);
-    let e = foreground(&photo, Some(&empty), None, &[], Path::new("cat.jpg")).unwrap_err();
+    let e = foreground(&photo, Some(&empty), None, &[], None, Path::new("cat.jpg")).unwrap_err();
     assert!(
         e.to_string()
             .starts_with("cat.jpg: the given mask is empty"),
@@ -185,6 +209,7 @@ fn bad_input_gets_a_sentence_naming_the_photo() {
             h: 10,
         }),
         &[],
+        None,
         Path::new("cat.jpg"),
     )
     .unwrap_err();

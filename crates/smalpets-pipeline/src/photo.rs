@@ -24,6 +24,7 @@ use image::{GrayImage, RgbaImage};
 use serde_json::{Value, json};
 use smalpets_core::camera::{Camera, scaled_to_long_side};
 use smalpets_models::SaliencyNet;
+use smalpets_models::detect::Detector;
 use smalpets_models::store::HOW_TO_INSTALL;
 use smalpets_photo::camera::{animal_box, at_resolution, cropped, photo_camera};
 use smalpets_photo::keypoints::read_keypoints;
@@ -249,12 +250,12 @@ pub fn segmented(
         Some(m) => Some(mask_of(read_image(m, "mask")?)),
         None => None,
     };
-    let nets = if given.is_none() {
-        saliency_nets(seg_model)?
+    let (nets, detector) = if given.is_none() {
+        (saliency_nets(seg_model)?, Detector::installed()?)
     } else {
-        Vec::new()
+        (Vec::new(), None)
     };
-    let fg = foreground(&photo, given.as_ref(), rect, &nets, path)?;
+    let fg = foreground(&photo, given.as_ref(), rect, &nets, detector.as_ref(), path)?;
     Ok((photo, fg))
 }
 

@@ -134,8 +134,9 @@ pub enum Found {
 /// foreground probability: what it is surest of, not what is largest) and every
 /// component near it, an animal being cut in pieces by a post, a leash or a fence wire.
 /// Small far components are scene and dropped; a far one as large as the animal is a
-/// second animal.
-pub fn animal(fg: &[bool], weight: &[f32], w: usize, h: usize) -> Found {
+/// second animal, unless `one_seen` (a detector saw a single animal: the rival is a
+/// person or a thing, and is dropped too).
+pub fn animal(fg: &[bool], weight: &[f32], w: usize, h: usize, one_seen: bool) -> Found {
     let (lab, sizes) = label(fg, w, h, true);
     let (boxes, mass): (Vec<Bbox>, Vec<f32>) = extents(&lab, sizes.len(), w, |p| weight[p])
         .into_iter()
@@ -160,8 +161,8 @@ pub fn animal(fg: &[bool], weight: &[f32], w: usize, h: usize) -> Found {
             group.3.max(b.3),
         );
     }
-    let rival =
-        (0..sizes.len()).any(|i| !kept[i] && sizes[i] * 2 >= area && sizes[i] * 50 >= w * h);
+    let rival = !one_seen
+        && (0..sizes.len()).any(|i| !kept[i] && sizes[i] * 2 >= area && sizes[i] * 50 >= w * h);
     if rival {
         return Found::Several;
     }
@@ -283,16 +284,21 @@ mod tests {
             "...............................", //
         ]);
         assert_eq!(
-            animal(&fg, &weight, w, h),
+            animal(&fg, &weight, w, h, false),
             Found::Several,
             "the unsure blob is as large as the animal: a second animal"
+        );
+        assert_eq!(
+            animal(&fg, &weight, w, h, true),
+            Found::One(want.clone()),
+            "a detector saw one animal: the blob is scene"
         );
         let small: Vec<bool> = fg
             .iter()
             .enumerate()
             .map(|(p, &f)| f && (p % w < 20 || p / w == 0))
             .collect();
-        assert_eq!(animal(&small, &weight, w, h), Found::One(want));
-        assert_eq!(animal(&[false; 6], &[0.5; 6], 3, 2), Found::Nothing);
+        assert_eq!(animal(&small, &weight, w, h, false), Found::One(want));
+        assert_eq!(animal(&[false; 6], &[0.5; 6], 3, 2, false), Found::Nothing);
     }
 }

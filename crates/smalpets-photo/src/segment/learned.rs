@@ -8,6 +8,8 @@
 //! pieces an occluder cut off it. A network sees the photo squashed to 320×320, so a
 //! small animal is a few dozen of its pixels: its box is looked at again zoomed, and the
 //! looks are averaged (a zoomed crop alone sometimes loses what the whole view saw).
+//! An object detector, when installed, weighs the looks by where it boxed the animal and
+//! the people (`cue`).
 //!
 //! The outline is not re-cut at full resolution: on the DAVIS frames the colour-only
 //! band cut moved it off the animal more often than onto it (mean IoU 0.770 without,
@@ -16,9 +18,11 @@
 use image::{GrayImage, RgbaImage};
 use rayon::prelude::*;
 use smalpets_models::SaliencyNet;
+use smalpets_models::detect::Detector;
 use smalpets_models::saliency::SaliencyMap;
 
 use super::components::Found;
+use super::cue::Cue;
 use super::grabcut::{Grid, Seed, Seeding, grabcut, neighbours};
 use super::region::{PhotoBox, area, grid_of, grown, in_grid, in_photo, whole_pixels};
 use super::{AUTO_BOX_MARGIN, ROUNDS, ZOOM_MARGIN, components, finish, frame};
@@ -45,7 +49,8 @@ const NET_FLOOR: f32 = 0.02;
 const NET_ZOOM_GAIN: f32 = 1.5;
 
 /// The photo-sized mask of the one animal in `photo`, inside `rect` when given, seen by
-/// the `nets` (an ensemble, surest first; at least one).
+/// the `nets` (an ensemble, surest first; at least one) and, without a rectangle, placed
+/// by the `detector` when there is one.
 ///
 /// The last network (the fastest) looks at the view and its cut frames the animal; the
 /// others then look at the animal's box, zoomed when that shows it [`NET_ZOOM_GAIN`]
@@ -57,11 +62,13 @@ const NET_ZOOM_GAIN: f32 = 1.5;
 /// 0.873 → 0.911; 2.9 s). Both networks on the view side by side, then u2netp zoomed,
 /// scored 0.818 but took 3.5 s, past the 3 s a photo may take; framed by u2net, the
 /// zoomed look went astray where u2net failed (0.796). A second zoomed look gained 0.003
-/// for about 1.2 s more per DAVIS frame.
+/// for about 1.2 s more per DAVIS frame. The detector's cue (0.1 s) raised 0.806 to 0.818
+/// (the dog among people 0.135 → 0.713; one DAVIS frame 0.676 → 0.614).
 pub(super) fn auto(
     photo: &RgbaImage,
     rect: Option<PhotoBox>,
     nets: &[SaliencyNet],
+    detector: Option<&Detector>,
     source: &std::path::Path,
 ) -> Result<GrayImage, PhotoError> {
     let (fastest, others) = nets
@@ -78,8 +85,23 @@ pub(super) fn auto(
         Some(r) => grown(r, ZOOM_MARGIN, inside),
         None => inside,
     };
+    // The detector looks at the whole inside; a drawn rectangle already says where the
+    // animal is.
+    let cue = match (detector, rect) {
+        (Some(d), None) => {
+            let (x0, y0, rw, rh) = whole_pixels(photo, inside);
+            let found =
+                d.detect(photo, (x0, y0, x0 + rw, y0 + rh))
+                    .map_err(|e| PhotoError::Model {
+                        path: source.to_path_buf(),
+                        source: e,
+                    })?;
+            Cue::new(&found)
+        }
+        _ => Cue::default(),
+    };
     let mut looks = vec![look(photo, view, fastest, source)?];
-    let mut done = cut(photo, view, rect, &looks);
+    let mut done = cut(photo, view, rect, &looks, &cue);
     let zoomed = match &done.found {
         Found::Several => return Err(several()),
         Found::Nothing => None,
@@ -103,7 +125,7 @@ pub(super) fn auto(
     };
     if !jobs.is_empty() {
         looks.extend(looks_at(photo, &jobs, source)?);
-        let next = cut(photo, second, rect, &looks);
+        let next = cut(photo, second, rect, &looks, &cue);
         match next.found {
             Found::Several => return Err(several()),
             Found::Nothing => {}
@@ -219,15 +241,21 @@ fn look(
     Ok(Look { map, region })
 }
 
-/// GrabCut over `view` (photo pixels) with the mean of the `looks` as its prior;
-/// outside `rect`, when given, is certain background.
-fn cut(photo: &RgbaImage, view: PhotoBox, rect: Option<PhotoBox>, looks: &[Look]) -> ViewCut {
+/// GrabCut over `view` (photo pixels) with the mean of the `looks`, weighted by the
+/// detector's `cue`, as its prior; outside `rect`, when given, is certain background.
+fn cut(
+    photo: &RgbaImage,
+    view: PhotoBox,
+    rect: Option<PhotoBox>,
+    looks: &[Look],
+    cue: &Cue,
+) -> ViewCut {
     let (grid, region, scale) = grid_of(photo, view);
     let (x0, y0, _, _) = region;
     let inner = rect.map(|r| in_grid(r, (x0 as f32, y0 as f32), scale));
-    let start = seeding(&grid, (x0 as f32, y0 as f32), scale, looks, inner);
+    let start = seeding(&grid, (x0 as f32, y0 as f32), scale, looks, cue, inner);
     let cut = grabcut(&grid, &start, ROUNDS);
-    let found = components::animal(&cut.fg, &start.prior, grid.w, grid.h);
+    let found = components::animal(&cut.fg, &start.prior, grid.w, grid.h, cue.one_animal());
     ViewCut {
         grid,
         region,
@@ -238,21 +266,23 @@ fn cut(photo: &RgbaImage, view: PhotoBox, rect: Option<PhotoBox>, looks: &[Look]
 }
 
 /// GrabCut's start from the looks over a grid at `origin` (photo pixels) with `scale`
-/// grid pixels per photo pixel: probable foreground where the network says more likely
-/// than not, its probability as the prior, certain background outside `rect` (grid
-/// pixels) when there is one.
+/// grid pixels per photo pixel: probable foreground where the network (weighted by the
+/// detector's `cue`) says more likely than not, that probability as the prior, certain
+/// background outside `rect` (grid pixels) when there is one.
 fn seeding(
     grid: &Grid,
     origin: (f32, f32),
     scale: f32,
     looks: &[Look],
+    cue: &Cue,
     rect: Option<PhotoBox>,
 ) -> Seeding {
     let (seeds, prior) = (0..grid.w * grid.h)
         .map(|p| {
             let (x, y) = ((p % grid.w) as f32 + 0.5, (p / grid.w) as f32 + 0.5);
             let (px, py) = (origin.0 + x / scale, origin.1 + y / scale);
-            let s = Look::mean(looks, px, py).clamp(NET_FLOOR, 1.0 - NET_FLOOR);
+            let s =
+                (Look::mean(looks, px, py) * cue.weight(px, py)).clamp(NET_FLOOR, 1.0 - NET_FLOOR);
             let outside = rect.is_some_and(|r| x < r.0 || y < r.1 || x > r.2 || y > r.3);
             let seed = if outside {
                 Seed::Background

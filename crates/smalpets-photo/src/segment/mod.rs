@@ -1,6 +1,7 @@
 //! The pet's foreground in a photo. In order of trust: the photo's own alpha channel, a
 //! mask the user gives, else automatic segmentation. With a salient-object network
-//! installed, its map is the graph cut's prior (`learned`); without one, the weight-free
+//! installed, its map is the graph cut's prior (`learned`), weighed by an object
+//! detector's boxes when that is installed too (`cue`); without one, the weight-free
 //! path:
 //! GrabCut (`grabcut`, on a Boykov–Kolmogorov min cut in `maxflow`) at a reduced
 //! resolution, inside any printed frame (`frame`). Where the animal is comes from the
@@ -16,6 +17,7 @@
 mod choose;
 mod color;
 mod components;
+mod cue;
 mod frame;
 mod gmm;
 mod grabcut;
@@ -30,6 +32,7 @@ use std::str::FromStr;
 
 use image::{GrayImage, Luma, RgbaImage, imageops};
 use smalpets_models::SaliencyNet;
+use smalpets_models::detect::Detector;
 
 use crate::PhotoError;
 use crate::mask_box::bounding_box;
@@ -106,13 +109,16 @@ pub struct Foreground {
 /// it has a real one (some pixel more transparent than opaque: a merely translucent
 /// photo would give an all-foreground mask), else `given_mask` (which must have the
 /// photo's size), else automatic segmentation seeded by `rect` or by automatic starts,
-/// fused with the saliency of the `nets` (an ensemble, surest first) when there are any.
+/// fused with the saliency of the `nets` (an ensemble, surest first) when there are any,
+/// and with the boxes of the `detector` (where the animal is, where people are) when
+/// there is one as well.
 /// Masks are binarised at 128.
 pub fn foreground(
     photo: &RgbaImage,
     given_mask: Option<&GrayImage>,
     rect: Option<Rect>,
     nets: &[SaliencyNet],
+    detector: Option<&Detector>,
     source: &Path,
 ) -> Result<Foreground, PhotoError> {
     let (w, h) = photo.dimensions();
@@ -141,7 +147,7 @@ pub fn foreground(
         let mask = if nets.is_empty() {
             auto(photo, rect, source)?
         } else {
-            learned::auto(photo, rect.map(Rect::corners), nets, source)?
+            learned::auto(photo, rect.map(Rect::corners), nets, detector, source)?
         };
         (
             mask,

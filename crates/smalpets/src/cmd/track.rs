@@ -30,6 +30,7 @@ use smalpets_smal::{BodyModel, BodyParams};
 use super::animate::{check_rate, open_avatar};
 use super::body_model::SmalArg;
 use super::repose::reposed_at;
+use smalpets_models::detect::Detector;
 use smalpets_pipeline::photo::{mask_of, read_image, saliency_nets};
 use smalpets_pipeline::sink::encode_gif;
 
@@ -112,10 +113,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         }
         None => None,
     };
-    let nets = if masks.is_none() {
-        saliency_nets(None)?
+    let (nets, detector) = if masks.is_none() {
+        (saliency_nets(None)?, Detector::installed()?)
     } else {
-        Vec::new()
+        (Vec::new(), None)
     };
     let start = Instant::now();
     let bar = ProgressBar::new(frames.len() as u64).with_style(
@@ -133,7 +134,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             Some(m) => Some(mask_of(read_image(&m[i], "mask")?)),
             None => None,
         };
-        let fg = foreground(&photo, given.as_ref(), None, &nets, f)?;
+        let fg = foreground(&photo, given.as_ref(), None, &nets, detector.as_ref(), f)?;
         let camera = photo_camera(photo.width(), photo.height());
         let fit = match fits.last() {
             None => fit_pose(&model, &camera, &fg.mask, &photo, &avatar, &schedule)?,
