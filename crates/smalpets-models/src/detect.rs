@@ -12,11 +12,11 @@
 use std::path::{Path, PathBuf};
 
 use image::{RgbaImage, imageops};
-use tract_linalg::multithread::{Executor, multithread_tract_scope};
 use tract_onnx::prelude::*;
 
 use crate::ModelError;
 use crate::registry::DETECTOR;
+use crate::square::{Plan, run_planar, squashed};
 use crate::store::{installed_files, lookup, verify};
 use crate::tfjs::translate;
 
@@ -154,8 +154,6 @@ impl Detection {
     }
 }
 
-type Plan = std::sync::Arc<TypedRunnableModel>;
-
 /// A loaded detector.
 pub struct Detector {
     plan: Plan,
@@ -236,29 +234,20 @@ impl Detector {
         photo: &RgbaImage,
         (x0, y0, x1, y1): (u32, u32, u32, u32),
     ) -> Result<Vec<Detection>, ModelError> {
-        let crop = imageops::crop_imm(photo, x0, y0, x1 - x0, y1 - y0).to_image();
-        let small = imageops::resize(
-            &crop,
-            SIDE as u32,
-            SIDE as u32,
+        let small = squashed(
+            photo,
+            (x0, y0, x1, y1),
+            SIDE,
             imageops::FilterType::Triangle,
         );
-        let mut input = vec![0.0f32; 3 * SIDE * SIDE];
-        for (i, p) in small.pixels().enumerate() {
-            for c in 0..3 {
-                // BGR: the channel c of the input is the photo's 2 − c.
-                input[c * SIDE * SIDE + i] = (p[2 - c] as f32 - MEAN[c]) / STD[c];
-            }
-        }
+        // BGR: the channel c of the input is the photo's 2 − c.
+        let out = run_planar(&self.plan, &self.path, &small, |p, c| {
+            (p[2 - c] as f32 - MEAN[c]) / STD[c]
+        })?;
         let run = |source| ModelError::Run {
             path: self.path.clone(),
             source,
         };
-        let tensor = Tensor::from_shape(&[1, 3, SIDE, SIDE], &input).map_err(run)?;
-        let out = multithread_tract_scope(Executor::RayonGlobal, || {
-            self.plan.run(tvec!(tensor.into()))
-        })
-        .map_err(run)?;
         let mut found = Vec::new();
         let (sx, sy) = (
             (x1 - x0) as f32 / SIDE as f32,

@@ -13,6 +13,7 @@ pub mod error;
 pub mod install;
 pub mod registry;
 pub mod saliency;
+mod square;
 pub mod store;
 pub mod tfjs;
 

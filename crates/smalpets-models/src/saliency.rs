@@ -7,19 +7,17 @@
 use std::path::{Path, PathBuf};
 
 use image::{RgbaImage, imageops};
-use tract_linalg::multithread::{Executor, multithread_tract_scope};
 use tract_onnx::prelude::*;
 
 use crate::ModelError;
 use crate::registry::{ENSEMBLE, MODELS};
+use crate::square::{Plan, run_planar, squashed};
 use crate::store::{installed, lookup, verify};
 
 /// The network's input side.
 pub const SIDE: usize = 320;
 const MEAN: [f32; 3] = [0.485, 0.456, 0.406];
 const STD: [f32; 3] = [0.229, 0.224, 0.225];
-
-type Plan = std::sync::Arc<TypedRunnableModel>;
 
 /// A loaded salient-object network.
 pub struct SaliencyNet {
@@ -106,11 +104,10 @@ impl SaliencyNet {
         photo: &RgbaImage,
         (x0, y0, x1, y1): (u32, u32, u32, u32),
     ) -> Result<SaliencyMap, ModelError> {
-        let crop = imageops::crop_imm(photo, x0, y0, x1 - x0, y1 - y0).to_image();
-        let small = imageops::resize(
-            &crop,
-            SIDE as u32,
-            SIDE as u32,
+        let small = squashed(
+            photo,
+            (x0, y0, x1, y1),
+            SIDE,
             imageops::FilterType::Lanczos3,
         );
         let brightest = small
@@ -119,23 +116,13 @@ impl SaliencyNet {
             .max()
             .unwrap_or(0)
             .max(1) as f32;
-        let mut input = vec![0.0f32; 3 * SIDE * SIDE];
-        for (i, p) in small.pixels().enumerate() {
-            for c in 0..3 {
-                input[c * SIDE * SIDE + i] = (p[c] as f32 / brightest - MEAN[c]) / STD[c];
-            }
-        }
+        let out = run_planar(&self.plan, &self.path, &small, |p, c| {
+            (p[c] as f32 / brightest - MEAN[c]) / STD[c]
+        })?;
         let run = |source| ModelError::Run {
             path: self.path.clone(),
             source,
         };
-        let tensor = Tensor::from_shape(&[1, 3, SIDE, SIDE], &input).map_err(run)?;
-        // On rayon's pool, so that the matrix products use every core `--threads` allows
-        // (tract runs single-threaded unless told).
-        let out = multithread_tract_scope(Executor::RayonGlobal, || {
-            self.plan.run(tvec!(tensor.into()))
-        })
-        .map_err(run)?;
         let view = out[0].to_plain_array_view::<f32>().map_err(run)?;
         let mut values: Vec<f32> = view.iter().take(SIDE * SIDE).copied().collect();
         let lo = values.iter().copied().fold(f32::INFINITY, f32::min);
