@@ -17,7 +17,7 @@ use tract_onnx::prelude::*;
 use crate::ModelError;
 use crate::registry::DETECTOR;
 use crate::square::{Plan, run_planar, squashed};
-use crate::store::{installed_files, lookup, verify};
+use crate::store::{installed_files, lookup, read_known};
 use crate::tfjs::translate;
 
 /// The detector's input side.
@@ -173,21 +173,10 @@ impl Detector {
     }
 
     /// Loads NanoDet from its TF.js graph `json` and weights `bin`. Files of the sizes of
-    /// the registered ones must be those (their hashes are checked).
+    /// registered ones must be those (their hashes are checked).
     pub fn from_files(json: &Path, bin: &Path) -> Result<Self, ModelError> {
-        let spec = lookup(DETECTOR)?;
-        let read = |p: &Path| {
-            let bytes = std::fs::read(p).map_err(|source| ModelError::Read {
-                path: p.to_path_buf(),
-                source,
-            })?;
-            if let Some(f) = spec.files.iter().find(|f| f.bytes == bytes.len() as u64) {
-                verify(p, spec, f, &bytes)?;
-            }
-            Ok::<_, ModelError>(bytes)
-        };
-        let text = String::from_utf8_lossy(&read(json)?).into_owned();
-        let graph = translate(&text, &read(bin)?).map_err(|source| ModelError::Graph {
+        let text = String::from_utf8_lossy(&read_known(json)?.0).into_owned();
+        let graph = translate(&text, &read_known(bin)?.0).map_err(|source| ModelError::Graph {
             path: json.to_path_buf(),
             source,
         })?;

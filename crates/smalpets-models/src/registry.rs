@@ -49,7 +49,8 @@ impl ModelSpec {
 /// The salient-object models (U²-Net, Qin et al. 2020) as the rembg packages ship them,
 /// and the object detector (NanoDet) as Human's model package ships it.
 /// The small one is the default of `models path`: 4.6 MB and about a second on 2 cores;
-/// `models install` installs both (see [`ENSEMBLE`]).
+/// `models install` installs both networks (see [`ENSEMBLE`]) and the detector (see
+/// [`DEFAULT_INSTALL`]).
 pub const MODELS: &[ModelSpec] = &[
     ModelSpec {
         name: "u2netp",

@@ -10,9 +10,9 @@ use image::{RgbaImage, imageops};
 use tract_onnx::prelude::*;
 
 use crate::ModelError;
-use crate::registry::{ENSEMBLE, MODELS};
+use crate::registry::ENSEMBLE;
 use crate::square::{Plan, run_planar, squashed};
-use crate::store::{installed, lookup, verify};
+use crate::store::{installed, lookup, read_known};
 
 /// The network's input side.
 pub const SIDE: usize = 320;
@@ -68,17 +68,7 @@ impl SaliencyNet {
     /// the map first out). A file of a known model's size must be that model (its hash
     /// is checked); any other is the user's own.
     pub fn from_file(path: &Path) -> Result<Self, ModelError> {
-        let bytes = std::fs::read(path).map_err(|source| ModelError::Read {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        let spec = MODELS.iter().find_map(|m| {
-            let f = m.files.iter().find(|f| f.bytes == bytes.len() as u64)?;
-            Some((m, f))
-        });
-        if let Some((spec, file)) = spec {
-            verify(path, spec, file, &bytes)?;
-        }
+        let (bytes, spec) = read_known(path)?;
         let onnx = |source| ModelError::Onnx {
             path: path.to_path_buf(),
             source,
@@ -94,7 +84,7 @@ impl SaliencyNet {
         Ok(SaliencyNet {
             plan,
             path: path.to_path_buf(),
-            name: spec.map_or("own model", |s| s.0.name),
+            name: spec.map_or("own model", |s| s.name),
         })
     }
 

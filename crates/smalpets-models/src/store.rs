@@ -86,18 +86,21 @@ pub fn verify(
     Ok(())
 }
 
-/// The bytes of the installed file `stored` of `model` at `path`, checked against its hash.
-pub fn read_verified(
-    path: &Path,
-    model: &ModelSpec,
-    stored: &Stored,
-) -> Result<Vec<u8>, ModelError> {
+/// The bytes of the model file at `path`, and the model it is when its size is that of a
+/// registered file (whose hash it must then have); `None` for a file of the user's own.
+pub fn read_known(path: &Path) -> Result<(Vec<u8>, Option<&'static ModelSpec>), ModelError> {
     let bytes = std::fs::read(path).map_err(|source| ModelError::Read {
         path: path.to_path_buf(),
         source,
     })?;
-    verify(path, model, stored, &bytes)?;
-    Ok(bytes)
+    let known = MODELS.iter().find_map(|m| {
+        let f = m.files.iter().find(|f| f.bytes == bytes.len() as u64)?;
+        Some((m, f))
+    });
+    if let Some((model, file)) = known {
+        verify(path, model, file, &bytes)?;
+    }
+    Ok((bytes, known.map(|k| k.0)))
 }
 
 #[cfg(test)]

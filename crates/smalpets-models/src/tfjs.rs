@@ -366,6 +366,17 @@ impl Translator<'_> {
         Ok(self.consts.get(&key).cloned())
     }
 
+    /// The one integer of the constant `r` (an axis).
+    fn int(&mut self, node: &str, r: &str, what: &'static str) -> Result<i64, GraphError> {
+        match self.ints(node, r, what)?[..] {
+            [v] => Ok(v),
+            _ => Err(GraphError::NotConstant {
+                node: node.to_string(),
+                what,
+            }),
+        }
+    }
+
     fn ints(&mut self, node: &str, r: &str, what: &'static str) -> Result<Vec<i64>, GraphError> {
         self.constant(r)?
             .and_then(|c| c.ints().map(<[i64]>::to_vec))
@@ -482,13 +493,18 @@ impl Translator<'_> {
                 let shape = self.ints(name, &input(1)?, "shape")?;
                 let vals = self.ints(name, &input(2)?, "values")?;
                 let dflt = self.ints(name, &input(3)?, "default")?;
-                if shape.len() != 1 || dflt.len() != 1 {
+                let (&[len], &[fill]) = (&shape[..], &dflt[..]) else {
                     return Err(unsupported());
-                }
-                let mut v = vec![dflt[0]; shape[0].max(0) as usize];
+                };
+                let mut v = vec![fill; len.max(0) as usize];
                 for (k, &i) in idx.iter().enumerate() {
-                    let x = if vals.len() == 1 { vals[0] } else { vals[k] };
-                    *v.get_mut(i as usize).ok_or_else(unsupported)? = x;
+                    let x = *vals
+                        .get(if vals.len() == 1 { 0 } else { k })
+                        .ok_or_else(unsupported)?;
+                    *usize::try_from(i)
+                        .ok()
+                        .and_then(|i| v.get_mut(i))
+                        .ok_or_else(unsupported)? = x;
                 }
                 self.consts.insert(key0, Const::I64(vec![v.len()], v));
                 return Ok(());
@@ -510,7 +526,9 @@ impl Translator<'_> {
             "Transpose" => {
                 let perm = self.ints(name, &input(1)?, "permutation")?;
                 let x = self.value(&input(0)?)?;
-                if perm.len() != x.shape.len() {
+                let mut sorted = perm.clone();
+                sorted.sort_unstable();
+                if !sorted.iter().copied().eq(0..x.shape.len() as i64) {
                     return Err(unsupported());
                 }
                 let perm: Vec<usize> = perm.iter().map(|&p| p as usize).collect();
@@ -533,7 +551,7 @@ impl Translator<'_> {
                     None => 0.0,
                 };
                 let x = self.value(&input(0)?)?;
-                if pads.len() != 2 * x.shape.len() {
+                if pads.len() != 2 * x.shape.len() || pads.iter().any(|&p| p < 0) {
                     return Err(unsupported());
                 }
                 let shape = x
@@ -555,12 +573,15 @@ impl Translator<'_> {
             }
             "ConcatV2" => {
                 let (axis_ref, parts) = n.input.split_last().ok_or_else(unsupported)?;
-                let axis = self.ints(name, axis_ref, "axis")?[0];
+                let axis = self.int(name, axis_ref, "axis")?;
                 let mut vals = Vec::new();
                 for p in parts {
                     vals.push(self.value(p)?);
                 }
                 let rank = vals.first().ok_or_else(unsupported)?.shape.len();
+                if rank == 0 || vals.iter().any(|v| v.shape.len() != rank) {
+                    return Err(unsupported());
+                }
                 let ax = axis.rem_euclid(rank as i64) as usize;
                 let mut shape = vals[0].shape.clone();
                 shape[ax] = vals.iter().map(|v| v.shape[ax]).sum();
@@ -575,10 +596,13 @@ impl Translator<'_> {
             }
             "SplitV" => {
                 let sizes = self.ints(name, &input(1)?, "split sizes")?;
-                let axis = self.ints(name, &input(2)?, "split axis")?[0];
+                let axis = self.int(name, &input(2)?, "split axis")?;
                 let x = self.value(&input(0)?)?;
+                if x.shape.is_empty() || sizes.iter().any(|&s| s < 0) {
+                    return Err(unsupported());
+                }
                 let ax = axis.rem_euclid(x.shape.len() as i64) as usize;
-                if sizes.iter().any(|&s| s < 0) {
+                if sizes.iter().sum::<i64>() != x.shape[ax] as i64 {
                     return Err(unsupported());
                 }
                 let s = self.int_const(name, &sizes);
@@ -609,6 +633,9 @@ impl Translator<'_> {
                 }
                 let pad = padding(n)?;
                 let x = self.value(&input(0)?)?;
+                if x.shape.len() != 4 {
+                    return Err(unsupported());
+                }
                 let x = self.transpose(x, &TO_NCHW, name);
                 let shape = pooled(&x.shape, &k[1..3], &s[1..3], &[1, 1], pad, x.shape[1]);
                 let attrs = vec![
@@ -690,7 +717,9 @@ impl Translator<'_> {
             return Err(unsupported());
         };
         let x = self.value(x)?;
-        let channels = *x.shape.get(3).ok_or_else(unsupported)?;
+        let &[_, _, _, channels] = &x.shape[..] else {
+            return Err(unsupported());
+        };
         if ci == 0 || channels % ci != 0 || co % (channels / ci) != 0 {
             return Err(unsupported());
         }

@@ -13,6 +13,7 @@ use std::time::Instant;
 use smalpets_core::testdata::{checkers_required, shared};
 use smalpets_models::SaliencyNet;
 use smalpets_models::detect::{Detector, Kind, box_iou};
+use smalpets_photo::mask_box::bounding_box;
 use smalpets_photo::segment::foreground;
 
 #[test]
@@ -119,7 +120,10 @@ fn the_detector_boxes_the_animal_the_people_drew() {
             let (w, h) = c.photo.dimensions();
             let found = detector.detect(&c.photo, (0, 0, w, h)).unwrap();
             let animal = found.iter().find(|d| d.kind() == Kind::Animal);
-            let truth = truth_box(&c.truth);
+            let set = c.truth.pixels().map(|p| p[0] >= 128);
+            let (x0, y0, x1, y1) =
+                bounding_box(set, w as usize).expect("a human mask is not empty");
+            let truth = (x0 as f32, y0 as f32, x1 as f32, y1 as f32);
             let score = animal.map_or(0.0, |a| box_iou(a.bbox, truth));
             println!(
                 "{:<48} box IoU {score:.3} ({})",
@@ -136,16 +140,4 @@ fn the_detector_boxes_the_animal_the_people_drew() {
         scores.iter().all(|&s| s > 0.3),
         "a photo's animal was not boxed: {scores:?}"
     );
-}
-
-/// The box `(x0, y0, x1, y1)` (half-open, pixels) of a mask's foreground.
-fn truth_box(mask: &image::GrayImage) -> (f32, f32, f32, f32) {
-    let mut b = (f32::MAX, f32::MAX, 0.0f32, 0.0f32);
-    for (x, y, p) in mask.enumerate_pixels() {
-        if p[0] >= 128 {
-            let (x, y) = (x as f32, y as f32);
-            b = (b.0.min(x), b.1.min(y), b.2.max(x + 1.0), b.3.max(y + 1.0));
-        }
-    }
-    b
 }

@@ -7,7 +7,7 @@
 
 use smalpets_models::detect::{Detection, Kind};
 
-use super::region::PhotoBox;
+use super::region::{PhotoBox, grown};
 
 /// An animal box scoring below this is not trusted to place the animal. NanoDet's quality
 /// scores for a clear animal are 0.4–0.7; below 0.3 its boxes on the DAVIS frames covered
@@ -32,16 +32,13 @@ pub struct Cue {
 }
 
 impl Cue {
-    /// The cue of `found` (the detector's boxes, best first, photo pixels).
-    pub fn new(found: &[Detection]) -> Self {
+    /// The cue of `found` (the detector's boxes, best first, photo pixels) in a photo
+    /// whose inside (within any frame) is `inside`.
+    pub fn new(found: &[Detection], inside: PhotoBox) -> Self {
         let animal = found
             .iter()
             .find(|d| d.kind() == Kind::Animal && d.score >= ANIMAL_MIN)
-            .map(|d| {
-                let b = d.bbox;
-                let (mx, my) = ((b.2 - b.0) * ANIMAL_MARGIN, (b.3 - b.1) * ANIMAL_MARGIN);
-                (b.0 - mx, b.1 - my, b.2 + mx, b.3 + my)
-            });
+            .map(|d| grown(d.bbox, ANIMAL_MARGIN, inside));
         let people = found
             .iter()
             .filter(|d| d.kind() == Kind::Person && d.score >= PERSON_MIN)
@@ -74,6 +71,8 @@ impl Cue {
 mod tests {
     use super::*;
 
+    const PHOTO: PhotoBox = (0.0, 0.0, 400.0, 400.0);
+
     fn det(class: usize, score: f32, bbox: PhotoBox) -> Detection {
         Detection { class, score, bbox }
     }
@@ -81,10 +80,13 @@ mod tests {
     #[test]
     fn the_prior_is_kept_on_the_animal_and_damped_on_people_and_away_from_it() {
         // A dog (class 16) at 100..200, a person (0) at 180..300 overlapping it.
-        let cue = Cue::new(&[
-            det(16, 0.5, (100.0, 100.0, 200.0, 200.0)),
-            det(0, 0.6, (180.0, 0.0, 300.0, 300.0)),
-        ]);
+        let cue = Cue::new(
+            &[
+                det(16, 0.5, (100.0, 100.0, 200.0, 200.0)),
+                det(0, 0.6, (180.0, 0.0, 300.0, 300.0)),
+            ],
+            PHOTO,
+        );
         assert_eq!(cue.weight(150.0, 150.0), 1.0);
         // Within the dog's margin, on the person: still the dog's.
         assert_eq!(cue.weight(210.0, 150.0), 1.0);
@@ -94,10 +96,13 @@ mod tests {
 
     #[test]
     fn without_a_trusted_animal_box_the_prior_is_left_alone() {
-        let weak = Cue::new(&[
-            det(16, 0.2, (0.0, 0.0, 10.0, 10.0)),
-            det(0, 0.5, (20.0, 20.0, 40.0, 40.0)),
-        ]);
+        let weak = Cue::new(
+            &[
+                det(16, 0.2, (0.0, 0.0, 10.0, 10.0)),
+                det(0, 0.5, (20.0, 20.0, 40.0, 40.0)),
+            ],
+            PHOTO,
+        );
         assert!(!weak.one_animal());
         assert_eq!(weak.weight(5.0, 5.0), 1.0);
         assert_eq!(weak.weight(30.0, 30.0), 1.0);

@@ -18,13 +18,13 @@
 use image::{GrayImage, RgbaImage};
 use rayon::prelude::*;
 use smalpets_models::SaliencyNet;
-use smalpets_models::detect::Detector;
+use smalpets_models::detect::{Detector, box_iou};
 use smalpets_models::saliency::SaliencyMap;
 
 use super::components::Found;
 use super::cue::Cue;
 use super::grabcut::{Grid, Seed, Seeding, grabcut, neighbours};
-use super::region::{PhotoBox, area, grid_of, grown, in_grid, in_photo, whole_pixels};
+use super::region::{PhotoBox, grid_of, grown, in_grid, in_photo, whole_pixels};
 use super::{AUTO_BOX_MARGIN, ROUNDS, ZOOM_MARGIN, components, finish, frame};
 use crate::PhotoError;
 use crate::mask_box::bounding_box;
@@ -96,7 +96,7 @@ pub(super) fn auto(
                         path: source.to_path_buf(),
                         source: e,
                     })?;
-            Cue::new(&found)
+            Cue::new(&found, inside)
         }
         _ => Cue::default(),
     };
@@ -145,12 +145,6 @@ pub(super) fn auto(
         done.scale,
         None,
     ))
-}
-
-/// Intersection over union of two boxes.
-fn box_iou(a: PhotoBox, b: PhotoBox) -> f32 {
-    let i = (a.2.min(b.2) - a.0.max(b.0)).max(0.0) * (a.3.min(b.3) - a.1.max(b.1)).max(0.0);
-    i / (area(a) + area(b) - i).max(f32::MIN_POSITIVE)
 }
 
 /// One cut over a view: its grid, the grid's photo region and scale, the looks' prior
